@@ -24,13 +24,13 @@ def main(rounds=30, number=200):
         b = _api.bind(m)
         tolv = _api._tolv(TOL, 0.0, m.max_step_time)
         nf = b.nf
-        out = np.empty(8 + nf + (b.spec.impacts_per_step + 1) * (6 + 2 * nf + 8))
+        out = np.empty(b.out_size)
         xx = np.ascontiguousarray(x, float)
         raw, full = [], []
         for _ in range(rounds):
             t = time.perf_counter()
             for _ in range(number):
-                b.mod.run_packed(b.mod.PTAB, b.mod.GTAB, xx, b.p, 0, 1, tolv, out)
+                b.mod.run_packed(b.mod.PTAB, b.mod.GTAB, xx, b.p, 0, 1, tolv, 1, out)
             raw.append((time.perf_counter() - t) / number)
             t = time.perf_counter()
             for _ in range(number):

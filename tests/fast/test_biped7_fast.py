@@ -32,9 +32,14 @@ def _time_err(a, b, tol=TOL):
     return abs(a - b) / (tol.event + tol.rtol * abs(b))
 
 
-def _spread(robot, ctrl, x, ref, tol, key, n=3):
+def _spread(robot, ctrl, x, ref, tol, key, n=12):
     """Largest normalised difference ``key(ref(x'), ref(x))`` of the reference over
-    start states ``x' = x (1 + 4 eps xi)``: its reproducibility under rounding."""
+    ``n`` start states ``x' = x (1 + 4 eps xi)``: its reproducibility under rounding.
+
+    The spread is heavy-tailed: in the second step of the model-error walk below, 2 of
+    12 perturbed reference runs end 8 units apart and the other 10 below 2.3, so a
+    handful of samples underestimates it (3 did, after a rounding-level change of
+    the generated solve).  Computed only when the plain bound fails."""
     rng = np.random.default_rng(1)
     out = 1.0
     for _ in range(n):

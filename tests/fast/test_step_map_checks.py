@@ -68,3 +68,83 @@ def test_fast_result_objects_are_ordinary_frozen_dataclasses():
     assert dataclasses.replace(r, nfev=0).nfev == 0
     back = pickle.loads(pickle.dumps(r))
     assert repr(back) == repr(r) and np.array_equal(back.state, r.state)
+
+
+def _models_with_compiled_checks():
+    from hybridgait.models import KneedWalker
+
+    return [hg.CompassGait(), hg.SimplestWalker(), KneedWalker(), KneedWalker(stance_leg="lumped")]
+
+
+def _random_states(model, n, rng):
+    """Start states around the boundaries of ``validate_state``: stance angles up to
+    past pi/2, knees on both sides of their stop (within ulps of it too), swing feet
+    above and below the ground, in front and behind."""
+    nq = len(model.state_names) // 2
+    X = rng.uniform(-1.0, 1.0, (n, 2 * nq)) * np.r_[np.full(nq, 1.7), np.full(nq, 2.0)]
+    if nq == 3:
+        near = rng.random(n) < 0.3
+        X[near, 2] = X[near, 1] + rng.choice([-2e-9, 1e-9, 0.0, 2e-9, 1e-9 + 1e-17], near.sum())
+    return X
+
+
+@pytest.mark.parametrize("model", _models_with_compiled_checks(), ids=lambda m: type(m).__name__)
+def test_compiled_start_check_is_validate_state(model):
+    """The kernels' ``start_ok`` (the model's ``validate_state`` compiled, run before a
+    fast step map) accepts exactly the states the model accepts."""
+    from hybridgait.fast import _api
+
+    b = _api.bind(model)
+    assert b.check == 1
+    rng = np.random.default_rng(7)
+    n_bad = 0
+    for x in _random_states(model, 3000, rng):
+        try:
+            model.validate_state(x)
+            ok = True
+        except ValueError:
+            ok = False
+            n_bad += 1
+        assert bool(b.mod.start_ok(x, b.p)) == ok, x
+    assert 300 < n_bad < 2700  # both sides of the boundary were exercised
+
+
+@pytest.mark.parametrize("model", _models_with_compiled_checks(), ids=lambda m: type(m).__name__)
+def test_invalid_start_states_raise_the_models_error(model):
+    rng = np.random.default_rng(3)
+    for x in _random_states(model, 400, rng):
+        try:
+            model.validate_state(x)
+        except ValueError as exc:
+            with pytest.raises(ValueError) as got:
+                hg.step_map(model, x, backend="fast")
+            assert str(got.value) == str(exc)
+
+
+@pytest.mark.parametrize("model", _models_with_compiled_checks(), ids=lambda m: type(m).__name__)
+def test_compiled_step_length_is_the_models(model):
+    x = model.default_guess()
+    for _ in range(3):
+        r = hg.step_map(model, x, backend="fast")
+        assert r.success
+        heel = [i for i in r.impacts if i.ends_step][-1]
+        assert r.step_length == model.step_length(heel.state_minus)  # the same operations
+        x = r.state
+
+
+def test_a_start_check_disagreement_falls_back_to_the_model(monkeypatch):
+    """Where the compiled check rejects a state the model's own check accepts (which the
+    test above rules out, but a boundary case in the last bit could), the map runs
+    unchecked instead of failing."""
+    import dataclasses
+
+    from hybridgait.fast import _api
+
+    model = hg.CompassGait()
+    b = _api.bind(model)
+    lenient = dataclasses.replace(b, validate=lambda x, name="x0": None)
+    monkeypatch.setitem(_api._BY_ID, (id(model), id(None)), (model, None, lenient))
+    x = np.array([1.65, -0.2, -0.5, 0.1])  # th_st past pi/2: start_ok rejects it
+    assert not b.mod.start_ok(x, b.p)
+    r = hg.step_map(model, x, backend="fast")
+    assert r.status in ("fell", "invalid", "completed", "no_impact") and r.message

@@ -15,6 +15,9 @@ from ..hybrid.trajectory import Impact, Trajectory
 from ._registry import spec_for
 
 _STATUS = ("completed", "fell", "no_impact", "invalid", "failed")
+#: ``run_packed``'s header length and its status for a start state that failed the
+#: compiled ``validate_state`` (``_driver.HEAD``, ``_driver.BAD_START``).
+_HEAD, _BAD_START = 10, -1
 _FAILED_MESSAGE = "integrator failed: Required step size is less than spacing between numbers."
 
 
@@ -103,6 +106,7 @@ class _Bound:
     validate: object = None      # model.validate_state (None if it has none)
     step_length: object = None   # model.step_length
     out_size: int = 0            # length of run_packed's output for one step
+    check: int = 0               # 1: the kernels check the start state (validate compiled)
     tolv: dict = field(default_factory=dict, compare=False)  # id(tol) -> (tol, t0, tolv)
 
 
@@ -189,6 +193,8 @@ def _bind(model, controller=None, disturbances=()) -> _Bound:
         raise RuntimeError(f"compiled kernels of {type(model).__name__} describe phases {spec.phases} "
                            f"with guards {spec.guards}, the model has {names} with {guards}")
     mod = load(model)
+    if mod.HEAD != _HEAD or mod.BAD_START != _BAD_START:
+        raise RuntimeError("compiled kernels and hybridgait.fast._api disagree on run_packed's header")
     ptab, gtab = mod.PTAB, mod.GTAB
     if closed:
         # Third column (flags of ``_driver.run``): 1, the closed loop's vector field is NaN
@@ -213,7 +219,9 @@ def _bind(model, controller=None, disturbances=()) -> _Bound:
                   ph0=names.index(hs.initial_phase), restrict=phase0.restrict,
                   limit=float(model.max_step_time), validate=getattr(model, "validate_state", None),
                   step_length=model.step_length,
-                  out_size=8 + nf + (spec.impacts_per_step + 1) * (6 + 2 * nf + 8))
+                  out_size=_HEAD + nf + (spec.impacts_per_step + 1) * (6 + 2 * nf + 8),
+                  # The compiled check sees the initial phase's layout: only where it is the full one.
+                  check=int(bool(mod.HAS_START_CHECK) and phase0.restrict is None))
 
 
 def _tolv(tol, t0, limit):
@@ -340,15 +348,15 @@ def _run_packed(model, b, x0, x_phase, ph0, steps, tolv, limit):
         x[:len(x_phase)] = x_phase
     else:
         x = np.ascontiguousarray(x_phase, dtype=float)
-    out = np.empty(8 + nf + cap * per)
-    b.mod.run_packed(b.ptab, b.gtab, x, b.p, ph0, steps, tolv, out)
+    out = np.empty(_HEAD + nf + cap * per)
+    b.mod.run_packed(b.ptab, b.gtab, x, b.p, ph0, steps, tolv, 0, out)
     head = out[:8].tolist()
     status, t_end, ph, done, k_imp, nfev, gi, code = head
     status, ph, done, k_imp, nfev, gi, code = (int(v) for v in (status, ph, done, k_imp, nfev, gi, code))
     phase_names, guards, dims = b.spec.phases, b.spec.guards, b.spec.impulse_dims
     impacts = []
     for k in range(min(k_imp, cap)):
-        o = 8 + nf + k * per
+        o = _HEAD + nf + k * per
         t, src, g, tgt, ends, step = out[o:o + 6].tolist()
         src, g, tgt, step = int(src), int(g), int(tgt), int(step)
         kind = guards[src][g]
@@ -357,8 +365,8 @@ def _run_packed(model, b, x0, x_phase, ph0, steps, tolv, limit):
                               out[o + 6 + 2 * nf:o + 6 + 2 * nf + _impulse_dim(b, src, kind)].copy(),
                               step, ends != 0))
     st, message = _outcome(b, _STATUS[status], steps, limit, done, phase_names[ph], ph, gi, code,
-                           t_end, impacts, out[8:8 + nf])
-    return st, message, t_end, ph, done, nfev, tuple(impacts), out[8:8 + nf].copy()
+                           t_end, impacts, out[_HEAD:_HEAD + nf])
+    return st, message, t_end, ph, done, nfev, tuple(impacts), out[_HEAD:_HEAD + nf].copy()
 
 
 def _simulate_packed(model, b, x0, x_phase, ph0, steps, tolv, limit, t0):
@@ -397,7 +405,8 @@ def step_map_fast(model, x, *, tol=None, method="DOP853", controller=None, t0=0.
     # check_state's checks; it runs (and raises with its message) only when one fails.
     if x.shape != (nf,) or not all(map(math.isfinite, x.tolist())):
         x = check_state(model, x)
-    if b.validate is not None:
+    check = b.check
+    if b.validate is not None and not check:
         b.validate(x, "x0")
     t0 = float(t0)
     xin = x if b.restrict is None else np.asarray(b.restrict(x), float)
@@ -408,14 +417,20 @@ def step_map_fast(model, x, *, tol=None, method="DOP853", controller=None, t0=0.
     elif not xin.flags.c_contiguous:
         xin = np.ascontiguousarray(xin)
     out = np.empty(b.out_size)
-    b.mod.run_packed(b.ptab, b.gtab, xin, b.p, b.ph0, 1, _tolv_cached(b, tol, t0), out)
-    status, t_end, ph, done, k_imp, nfev, gi, code = out[:8].tolist()
+    tolv = _tolv_cached(b, tol, t0)
+    b.mod.run_packed(b.ptab, b.gtab, xin, b.p, b.ph0, 1, tolv, check, out)
+    if out[0] == _BAD_START:
+        # The compiled validate_state failed: the model's own raises with its message.
+        b.validate(x, "x0")
+        # It passed (a disagreement at the last bit of a boundary): run unchecked.
+        b.mod.run_packed(b.ptab, b.gtab, xin, b.p, b.ph0, 1, tolv, 0, out)
+    status, t_end, ph, done, k_imp, nfev, gi, code, step_length, _ = out[:_HEAD].tolist()
     status, k_imp, nfev = int(status), int(k_imp), int(nfev)
     spec = b.spec
     phase_names, guards, dims = spec.phases, spec.guards, spec.impulse_dims
     per = 6 + 2 * nf + 8
     impacts = []
-    o = 8 + nf
+    o = _HEAD + nf
     for _ in range(min(k_imp, spec.impacts_per_step + 1)):
         t, src, g, tgt, ends, step = out[o:o + 6].tolist()
         src = int(src)
@@ -431,12 +446,14 @@ def step_map_fast(model, x, *, tol=None, method="DOP853", controller=None, t0=0.
     if status != 0:
         ph, done, gi, code = int(ph), int(done), int(gi), int(code)
         st, message = _outcome(b, _STATUS[status], 1, b.limit, done, phase_names[ph], ph, gi, code,
-                               t_end, impacts, out[8:8 + nf])
+                               t_end, impacts, out[_HEAD:_HEAD + nf])
         return StepResult(False, st, message, np.full(nf, np.nan), np.nan, np.nan, impacts, nfev)
     last = impacts[-1]
     return _frozen(StepResult, success=True, status="completed", message="1 step(s) completed",
                    state=last.state_plus, step_time=last.t - t0,
-                   step_length=float(b.step_length(last.state_minus)), impacts=impacts, nfev=nfev)
+                   step_length=(step_length if step_length == step_length  # NaN: not compiled
+                                else float(b.step_length(last.state_minus))),
+                   impacts=impacts, nfev=nfev)
 
 
 def _frozen(cls, **fields):
@@ -667,7 +684,7 @@ def warm_up(model, controller=None) -> float:
     b.mod.batch(b.ptab, b.gtab, X0, b.p[None, :].copy(), ph0, 1, tolv, 1,
                 np.empty((1, 1, b.nf)), np.empty((1, 1)), np.empty(1, np.int64),
                 np.empty(1, np.int64), np.empty(1, np.int64))
-    b.mod.run_packed(b.ptab, b.gtab, X0[0], b.p, ph0, 1, tolv, np.empty(b.out_size))
+    b.mod.run_packed(b.ptab, b.gtab, X0[0], b.p, ph0, 1, tolv, 1, np.empty(b.out_size))
     return time.perf_counter() - t
 
 

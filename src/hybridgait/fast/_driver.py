@@ -455,20 +455,37 @@ def batch(ptab, gtab, X0, P, ph0, n_steps, tolv, keep,
                     out_x[k, s, j] = np.nan
 
 
+#: Length of :func:`run_packed`'s header.
+HEAD = 10
+#: ``status`` in :func:`run_packed`'s header when ``check`` found the start state invalid.
+BAD_START = -1
+
+
 @njit(cache=True, nogil=True)
-def run_packed(ptab, gtab, x0, p, ph0, n_steps, tolv, out):
+def run_packed(ptab, gtab, x0, p, ph0, n_steps, tolv, check, out):
     """:func:`run` without recording, its results packed into one flat array.
 
     Every array argument of a compiled call costs a type check on the way in, and
     every returned object a conversion on the way out; for a single step map those
-    cost as much as the map itself.  ``out`` receives ``status, t_end, phase,
-    steps_done, n_impacts, nfev, guard, code``, the final full state (``nf``), then
-    per impact (as many as fit) ``t, source, guard, target, ends_step, step,
-    x_minus (nf), x_plus (nf), impulse (8)``.
+    cost as much as the map itself.  ``out`` receives a header of :data:`HEAD`
+    entries, ``status, t_end, phase, steps_done, n_impacts, nfev, guard, code,
+    step_length, 0``, the final full state (``nf``), then per impact (as many as fit)
+    ``t, source, guard, target, ends_step, step, x_minus (nf), x_plus (nf), impulse (8)``.
+
+    With ``check`` nonzero the start state is first checked by the model's
+    ``start_ok`` (its ``validate_state``, compiled); if it fails, ``status`` is
+    :data:`BAD_START` and nothing runs.  ``step_length`` is the model's
+    ``step_length_of`` at the pre-impact state of the last impact that ended a step
+    (NaN without one, or for a model that does not compile it).
     """
     nf = x0.shape[0]
+    for j in range(HEAD):
+        out[j] = 0.0
+    if check != 0 and not start_ok(x0, p):  # noqa: F821 (the model fragment's)
+        out[0] = BAD_START
+        return
     per = 6 + 2 * nf + 8
-    cap = (out.shape[0] - 8 - nf) // per
+    cap = (out.shape[0] - HEAD - nf) // per
     step_t = np.empty(n_steps)
     step_x = np.empty((n_steps, nf))
     imp_t = np.empty(cap)
@@ -492,13 +509,16 @@ def run_packed(ptab, gtab, x0, p, ph0, n_steps, tolv, out):
     out[5] = nfev
     out[6] = g
     out[7] = code
+    out[8] = np.nan
     for j in range(nf):
-        out[8 + j] = x_end[j]
+        out[HEAD + j] = x_end[j]
     for k in range(min(n_imp, cap)):
-        o = 8 + nf + k * per
+        o = HEAD + nf + k * per
         out[o] = imp_t[k]
         for c in range(5):
             out[o + 1 + c] = imp_i[k, c]
+        if imp_i[k, 3] != 0:
+            out[8] = step_length_of(imp_xm[k], p)  # noqa: F821 (the model fragment's)
         for j in range(nf):
             out[o + 6 + j] = imp_xm[k, j]
             out[o + 6 + nf + j] = imp_xp[k, j]

@@ -2,8 +2,10 @@
 
 The generated code is plain scalar Python (``math`` functions, tuples, indexing),
 after common-subexpression elimination.  No matrix is inverted symbolically: where
-a function needs ``M^{-1} b`` the generator emits an unrolled Cholesky solve of the
-numeric entries, which is both fast in CPython and compilable by numba unchanged.
+a function needs ``M^{-1} b`` the generator emits an unrolled square-root-free
+Cholesky (``L D L'``) solve of the numeric entries, which is both fast in CPython
+and compilable by numba unchanged.  A model may ask for the sines and cosines of
+angle sums to be expanded (:func:`expand_angle_sums`, ``ModelSpec.expand_angle_sums``).
 
 Every generated function takes its inputs as sequences (``q``, ``dq``, ``x``, ``f``)
 and the parameter tuple ``p`` in the order of ``PARAMETERS``, and returns a flat
@@ -20,7 +22,7 @@ import sympy as sp
 from sympy.printing.pycode import PythonCodePrinter
 
 __all__ = ["Function", "ModelSpec", "render_module", "source_hash", "standard_functions",
-           "impact_function", "derivative_function"]
+           "impact_function", "derivative_function", "expand_angle_sums"]
 
 _MATH_NAMES = ("sin", "cos", "tan", "sqrt", "atan2", "exp", "log", "pi")
 
@@ -65,7 +67,8 @@ class Function:
     solve : tuple (M, b) or None
         When given, the solution ``y`` of ``M y = b`` (``M`` symmetric positive
         definite, a sympy Matrix; ``b`` a list) is appended to the outputs, computed
-        by an unrolled Cholesky factorization of the numeric entries.
+        by an unrolled square-root-free Cholesky factorization (``L D L'``) of
+        the numeric entries.
     doc : str
         Docstring of the generated function (shapes, units, equation).
     """
@@ -89,24 +92,36 @@ class ModelSpec:
     constants: dict = field(default_factory=dict)  # name -> python literal
     functions: list = field(default_factory=list)
     sources: list = field(default_factory=list)  # files whose content the hash covers
+    #: Expand sin/cos of angle sums in every function (:func:`expand_angle_sums`): pays
+    #: off when several angles appear in pairwise differences (the kneed walker).
+    expand_angle_sums: bool = False
 
 
-def _cholesky_lines(n, mname):
-    """Unrolled Cholesky factor ``M = L L'`` of ``{mname}_{i}_{j}`` (lower part)."""
+def _factor_lines(n, mname):
+    """Unrolled square-root-free Cholesky factorization ``M = L D L'`` of the symmetric
+    positive definite ``{mname}_{i}_{j}`` (lower part): ``L`` unit lower triangular
+    (``_L{i}_{j}``), ``D`` diagonal, kept as reciprocals ``_inv{j} = 1 / D_j``.
+
+    No square roots: every pivot costs one division, and ``_E{i}_{j} = L_ij D_j`` is
+    kept so that no product is formed twice.  For a positive definite matrix it is as
+    stable as the classical factor ``L D^(1/2)``.
+    """
     L = lambda i, j: f"_L{i}_{j}"  # noqa: E731
+    E = lambda i, j: f"_E{i}_{j}"  # noqa: E731
     lines = []
     for j in range(n):
-        s = " - ".join([f"{mname}_{j}_{j}"] + [f"{L(j, k)}*{L(j, k)}" for k in range(j)])
-        lines.append(f"{L(j, j)} = sqrt({s})")
-        lines.append(f"_inv{j} = 1.0/{L(j, j)}")
+        s = " - ".join([f"{mname}_{j}_{j}"] + [f"{L(j, k)}*{E(j, k)}" for k in range(j)])
+        lines.append(f"_inv{j} = 1.0/({s})")
         for i in range(j + 1, n):
-            s = " - ".join([f"{mname}_{i}_{j}"] + [f"{L(i, k)}*{L(j, k)}" for k in range(j)])
-            lines.append(f"{L(i, j)} = ({s})*_inv{j}")
+            s = " - ".join([f"{mname}_{i}_{j}"] + [f"{L(i, k)}*{E(j, k)}" for k in range(j)])
+            lines.append(f"{E(i, j)} = {s}")
+            lines.append(f"{L(i, j)} = {E(i, j)}*_inv{j}")
     return lines
 
 
 def _substitution_lines(n, b, y, tag=""):
-    """Forward and back substitution with the factor of :func:`_cholesky_lines`.
+    """Forward and back substitution with the factor of :func:`_factor_lines`:
+    ``L z = b``, then ``L' y = D^-1 z``.
 
     ``b`` and ``y`` are lists of n variable names (right-hand side, solution).
     """
@@ -115,17 +130,37 @@ def _substitution_lines(n, b, y, tag=""):
     lines = []
     for i in range(n):
         s = " - ".join([b[i]] + [f"{L(i, k)}*{z[k]}" for k in range(i)])
-        lines.append(f"{z[i]} = ({s})*_inv{i}")
+        lines.append(f"{z[i]} = {s}")
     for i in reversed(range(n)):
-        s = " - ".join([z[i]] + [f"{L(k, i)}*{y[k]}" for k in range(i + 1, n)])
-        lines.append(f"{y[i]} = ({s})*_inv{i}")
+        s = " - ".join([f"{z[i]}*_inv{i}"] + [f"{L(k, i)}*{y[k]}" for k in range(i + 1, n)])
+        lines.append(f"{y[i]} = {s}")
     return lines
 
 
 def _spd_solve_lines(n, mname, bname, yname):
-    """Unrolled Cholesky solve of ``M y = b``; ``M`` given as ``{mname}_{i}_{j}``."""
-    return _cholesky_lines(n, mname) + _substitution_lines(
+    """Unrolled solve of ``M y = b`` (``M`` symmetric positive definite, given as
+    ``{mname}_{i}_{j}``) by the factor of :func:`_factor_lines`."""
+    return _factor_lines(n, mname) + _substitution_lines(
         n, [f"{bname}_{i}" for i in range(n)], [f"{yname}_{i}" for i in range(n)])
+
+
+def _is_angle_sum(e):
+    """``sin``/``cos`` of a sum or difference of symbols (``th1 - th2``, ``gamma - th1``)."""
+    if not isinstance(e, (sp.sin, sp.cos)) or not e.args[0].is_Add:
+        return False
+    return all(t.is_Symbol and c in (1, -1) for t, c in e.args[0].as_coefficients_dict().items())
+
+
+def expand_angle_sums(expr):
+    """Rewrite ``sin``/``cos`` of sums of angles by the angle-addition formulas, in the
+    ``sin`` and ``cos`` of the angles themselves.
+
+    With ``k`` angles in pairwise differences a function needs ``k`` sine-cosine
+    pairs instead of one call per difference; compiled, each pair is a single
+    ``sincos``.  The rounding differs from the direct form by a few units in the
+    last place of the O(1) terms.
+    """
+    return sp.sympify(expr).replace(_is_angle_sum, sp.expand_trig)
 
 
 def _depends_on(replacements, seeds):
@@ -137,7 +172,7 @@ def _depends_on(replacements, seeds):
     return dep
 
 
-def _emit_function(fn: Function, printer: _Printer) -> str:
+def _emit_function(fn: Function, printer: _Printer, expand=False) -> str:
     sig = ", ".join(a for a, _ in fn.args)
     body = []
     for arg, syms in fn.args:
@@ -152,6 +187,8 @@ def _emit_function(fn: Function, printer: _Printer) -> str:
         n_solve = M.shape[0]
         exprs += [sp.sympify(M[i, j]) for i in range(n_solve) for j in range(i + 1)]
         exprs += [sp.sympify(e) for e in b]
+    if expand:
+        exprs = [expand_angle_sums(e) for e in exprs]
     replacements, reduced = sp.cse(exprs, symbols=sp.numbered_symbols("_c"), optimizations="basic")
     for sym, e in replacements:
         body.append(f"{printer._print(sym)} = {printer.doprint(e)}")
@@ -173,13 +210,13 @@ def _emit_function(fn: Function, printer: _Printer) -> str:
     return f"def {fn.name}({sig}):\n{doc}\n" + textwrap.indent("\n".join(body), "    ") + "\n"
 
 
-def _emit_rhs_jacobian(name, system, printer: _Printer, doc: str) -> str:
+def _emit_rhs_jacobian(name, system, printer: _Printer, doc: str, expand=False) -> str:
     """Emit ``name(t, x, p)``: the Jacobian ``A = df/dx`` of the passive dynamics.
 
     With ``F(q, dq, a) = M(q) a + h(q, dq) + G(q)`` and ``F = 0`` along solutions,
     ``d ddq/dq = -M^{-1} dF/dq`` and ``d ddq/d dq = -M^{-1} dF/d dq`` evaluated at
     ``a = ddq``.  The accelerations and all ``2n`` columns are solved with one
-    numeric Cholesky factor; nothing is inverted symbolically.
+    numeric ``L D L'`` factor; nothing is inverted symbolically.
     """
     q, dq, p = system.q, system.dq, system.parameters
     n = system.n
@@ -194,6 +231,9 @@ def _emit_rhs_jacobian(name, system, printer: _Printer, doc: str) -> str:
             body.append(f"{printer._print(sym)} = {arg}[{i}]")
     stage1 = [sp.sympify(M[i, j]) for i in range(n) for j in range(i + 1)] + [sp.sympify(-b) for b in bias]
     stage2 = [sp.sympify(dF[i][k]) for k in range(2 * n) for i in range(n)]
+    if expand:
+        stage1 = [expand_angle_sums(e) for e in stage1]
+        stage2 = [expand_angle_sums(e) for e in stage2]
     repl, reduced = sp.cse(stage1 + stage2, symbols=sp.numbered_symbols("_c"), optimizations="basic")
     late = _depends_on(repl, a)
     for sym, e in repl:
@@ -257,9 +297,10 @@ def render_module(spec: ModelSpec) -> str:
     parts.append("")
     for fn in spec.functions:
         if fn.jacobian_of is not None:
-            parts.append("\n" + _emit_rhs_jacobian(fn.name, fn.jacobian_of, printer, fn.doc))
+            parts.append("\n" + _emit_rhs_jacobian(fn.name, fn.jacobian_of, printer, fn.doc,
+                                                    spec.expand_angle_sums))
         else:
-            parts.append("\n" + _emit_function(fn, printer))
+            parts.append("\n" + _emit_function(fn, printer, spec.expand_angle_sums))
     return "\n".join(parts).rstrip() + "\n"
 
 
@@ -281,7 +322,7 @@ def standard_functions(system, prefix="", forced=True):
     fns = [
         Function(f"{prefix}rhs", [("t", None), ("x", x_syms), ("p", p)], list(dq),
                  f"Passive dynamics ``dx/dt`` of {system.name}; x = ({state_doc}).\n\n"
-                 "Solves M(q) ddq = -(h(q, dq) + G(q)) by an unrolled Cholesky factorization.",
+                 "Solves M(q) ddq = -(h(q, dq) + G(q)) by an unrolled L D L' factorization.",
                  solve=(M, [-b for b in bias])),
         Function(f"{prefix}mass_matrix", [("q", q), ("p", p)],
                  [M[i, j] for i in range(n) for j in range(n)],

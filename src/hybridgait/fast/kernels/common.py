@@ -111,3 +111,27 @@ def guards_f(ph, t, x, f, p, out):
     derivative at the new state, computed anyway).  This default ignores ``f``; a
     kernel whose guards need the accelerations defines its own after this fragment."""
     guards(ph, t, x, p, out)  # noqa: F821 (the model fragment's, composed after this one)
+
+
+#: Whether the model fragment compiles its ``validate_state`` as ``start_ok`` (a
+#: fragment that does sets this after defining it).  Without, the caller checks in Python.
+HAS_START_CHECK = False
+
+
+@_inline
+def start_ok(x, p):
+    """``True`` when the start state ``x`` passes the model's ``validate_state``.
+
+    This default passes everything and comes with ``HAS_START_CHECK = False``; a model
+    fragment that compiles its checks defines both after this fragment.  A compiled
+    check mirrors the Python one operation for operation; a ``False`` only makes the
+    caller run the Python check, which raises with its message.
+    """
+    return True
+
+
+@_inline
+def step_length_of(x_minus, p):
+    """The model's ``step_length`` at a heel strike's pre-impact state (full layout);
+    NaN in this default: the caller computes it in Python."""
+    return np.nan

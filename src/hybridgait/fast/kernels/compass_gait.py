@@ -10,12 +10,20 @@ import numpy as np
 
 from hybridgait.models._generated import compass_gait as _gen
 from .common import _inline, _jit, copy_tuple, identity_embed, plastic_impact  # fragment  # noqa: F401
-from .legs import GTAB_L, PTAB_L, legs_armed, legs_guard, legs_guards  # fragment
+from .legs import GTAB_L, PTAB_L, legs_armed, legs_guard, legs_guards, legs_start_ok  # fragment
 
 # -- compass gait ---------------------------------------------------------------------
 cg_rhs_t = _inline(_gen.rhs)
 cg_jac_t = _inline(_gen.rhs_jacobian)
 cg_impact_t = _jit(_gen.impact_heel)
+cg_points_t = _inline(_gen.points)
+_CG_SWING_X = 2 * _gen.POINTS.index("swing_foot")
+
+
+@_inline
+def cg_step_length(x_minus, p):
+    # CompassGait.step_length: the swing foot's x at heel strike.
+    return cg_points_t(x_minus, p)[_CG_SWING_X]
 
 
 @_inline
@@ -51,4 +59,5 @@ def cg_reset(ph, i, t, x, p, x_plus, impulse):
 
 rhs, jac, guards, armed, reset, embed = cg_rhs, cg_jac, legs_guards, legs_armed, cg_reset, identity_embed
 guard = legs_guard
+start_ok, step_length_of, HAS_START_CHECK = legs_start_ok, cg_step_length, True
 PTAB, GTAB = PTAB_L, GTAB_L

@@ -136,6 +136,27 @@ def guard(ph, i, t, x, p):
     return x[0] + _HALF_PI
 
 
+@_inline
+def start_ok(x, p):
+    # KneedWalker.validate_state, operation for operation (l1 = 1 + beta).
+    if not abs(x[0]) < _HALF_PI:
+        return False
+    if x[2] - x[1] > 1e-9:
+        return False
+    foot = kw_points_t(x, p)
+    l1 = 1.0 + p[3]
+    return not (foot[6] > 0.1 * l1 and foot[7] < -1e-9 * l1)
+
+
+@_inline
+def step_length_of(x_minus, p):
+    # KneedWalker.step_length: the swing foot's x at heel strike (full layout).
+    return kw_points_t(x_minus, p)[6]
+
+
+HAS_START_CHECK = True
+
+
 @_jit
 def armed(ph, i, t, x, p):
     if ph == 0:

@@ -38,6 +38,16 @@ def legs_armed(ph, i, t, x, p):
     return x[1] - x[0] > 0.0
 
 
+@_inline
+def legs_start_ok(x, p):
+    # models/_legs.validate_state, operation for operation.
+    if not abs(x[0]) < _HALF_PI:
+        return False
+    height = math.cos(x[0]) - math.cos(x[1])
+    ahead = math.sin(x[1]) - math.sin(x[0])
+    return not (ahead > 0.1 and height < -1e-9)
+
+
 # Rows of a phase's guard table: direction, kind (0 transition, 1 fall, 2 invalid),
 # has an armed rule, target phase, ends the step.
 PTAB_L = np.array([[4, 4]])

@@ -10,7 +10,7 @@ import numpy as np
 
 from hybridgait.models._generated import simplest_walker as _gen
 from .common import _inline, _jit, copy_tuple, identity_embed, plastic_impact  # fragment  # noqa: F401
-from .legs import GTAB_L, PTAB_L, legs_armed, legs_guard, legs_guards  # fragment
+from .legs import GTAB_L, PTAB_L, legs_armed, legs_guard, legs_guards, legs_start_ok  # fragment
 
 # -- simplest walker ------------------------------------------------------------------
 sw_rhs_t = _inline(_gen.rhs)
@@ -44,6 +44,13 @@ def sw_reset(ph, i, t, x, p, x_plus, impulse):
     return 0 if impulse[1] > 0 else 1
 
 
+@_inline
+def sw_step_length(x_minus, p):
+    # SimplestWalker.step_length.
+    return math.sin(x_minus[1]) - math.sin(x_minus[0])
+
+
 rhs, jac, guards, armed, reset, embed = sw_rhs, sw_jac, legs_guards, legs_armed, sw_reset, identity_embed
 guard = legs_guard
+start_ok, step_length_of, HAS_START_CHECK = legs_start_ok, sw_step_length, True
 PTAB, GTAB = PTAB_L, GTAB_L

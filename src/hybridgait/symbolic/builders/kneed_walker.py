@@ -216,4 +216,7 @@ def build():
                    "VARIANTS": VARIANTS},
         functions=fns,
         sources=[__file__],
+        # Three absolute angles in pairwise differences: 4 sin-cos pairs instead of 9
+        # calls per right-hand side (docs/performance.md).
+        expand_angle_sums=True,
     )
