@@ -287,3 +287,19 @@ def test_a_hard_push_fails_the_same_way(robot):
                       backend="fast")
     assert ref.status == "invalid" and "centre of pressure" in ref.message
     _compare_runs(ref, got)
+
+
+def test_singular_impact_has_the_reference_code(robot):
+    """The compiled reset reports the singular pinned impact (legs straight and in
+    line) as ``Biped7.heel_strike`` does: code 6, NaN state and impulse."""
+    from hybridgait.fast import _api
+
+    ctrl = TwistingWalkingController(robot)
+    b = _api.bind(robot, ctrl)
+    x = np.zeros(12)
+    x[6:] = 0.1
+    x_plus, impulse = np.zeros(12), np.zeros(8)
+    code = b.mod.reset(0, 0, 0.0, x, b.p, x_plus, impulse)
+    assert b.spec.reasons[code - 1] == "impact matrix is singular"
+    assert np.all(np.isnan(x_plus)) and np.all(np.isnan(impulse[:6]))
+    assert "singular" in robot.heel_strike(x).reason

@@ -162,6 +162,18 @@ def test_floating_impact_reset():
     np.testing.assert_allclose(v, dqe[7:9], atol=1e-12)  # the old ankle's velocity
 
 
+def test_singular_pinned_impact_is_an_invalid_reset_not_a_crash():
+    """Both legs straight and in line: the swing ankle cannot move vertically, the
+    pinned impact's matrix (eq. 8) is singular.  The reset reports it (NaN state)."""
+    x = np.zeros(12)
+    x[6:] = 0.1
+    with pytest.raises(np.linalg.LinAlgError):
+        np.linalg.solve(ROBOT.impact_matrix(x[:6]), np.ones(9))
+    r = ROBOT.heel_strike(x)
+    assert not r.ok and "singular" in r.reason
+    assert np.all(np.isnan(r.state)) and np.all(np.isnan(r.impulse))
+
+
 def test_static_ground_reaction_and_cop_is_com_projection():
     """At rest with torques balancing gravity, R = (0, M g) and the CoP is under the
     centre of mass (the moment balance of eq. 13 about the ankle)."""

@@ -92,7 +92,8 @@ SPECS["Biped7"] = KernelSpec(
      "impact impulse centre is off the new foot's sole",
      "swing foot lands tilted",
      "old support foot does not lift off",
-     "contact invalid at the start of a phase"),
+     "contact invalid at the start of a phase",
+     "impact matrix is singular"),
     (6,), 1)
 
 

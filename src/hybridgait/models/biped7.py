@@ -362,7 +362,8 @@ class Biped7(Walker):
     def heel_strike(self, x_minus) -> ResetResult:
         """Impact of the swing foot, then relabelling (eq. 9).
 
-        Validity (reported, not raised): the new foot's impulse must push
+        Validity (reported, not raised; also a singular impact matrix, with NaN
+        state and impulse): the new foot's impulse must push
         (``Fy > 0``), its centre ``tau / Fy`` must lie on the new foot's sole, the
         foot must land flat, and the old support foot must lift off (heel and toe
         rising in the free-foot impact: the paper's "the support leg lifts off
@@ -370,9 +371,17 @@ class Biped7(Walker):
         """
         x_minus = np.asarray(x_minus, float)
         q = x_minus[:6]
-        dq_free, new_free = self.impact_free(x_minus)
+        try:
+            dq_free, new_free = self.impact_free(x_minus)
+            if self.impact == "pinned":
+                dq_plus, new, old = self.impact_pinned(x_minus)
+        except np.linalg.LinAlgError:
+            # [J5; e6] loses rank: the swing ankle cannot move vertically (both legs
+            # straight and in line), so no impulse stops it.
+            return ResetResult(np.full(12, np.nan), np.full(6, np.nan), False,
+                               "impact matrix is singular (the swing ankle cannot move "
+                               "vertically: legs straight and in line)")
         if self.impact == "pinned":
-            dq_plus, new, old = self.impact_pinned(x_minus)
             post = relabel(np.concatenate([q, dq_plus]))
             impulse = np.concatenate([new, old])
         else:

@@ -488,7 +488,8 @@ def reset(ph, i, t, x, p, x_plus, impulse):
     for j in range(6):
         dqe[1 + j] = x[6 + j]
     free = np.empty(12)
-    plastic_impact(flat, 9, 3, dqe, free)
+    if plastic_impact(flat, 9, 3, dqe, free) == 0.0:
+        return b7_singular_impact(x_plus, impulse)
     new = np.empty(3)
     if p[51] == 0.0:
         B = np.empty(36)
@@ -502,7 +503,8 @@ def reset(ph, i, t, x, p, x_plus, impulse):
             fp[36 + k] = J[12 * _ANKLE + k]
         fp[48 + 5] = 1.0
         sol = np.empty(9)
-        plastic_impact(fp, 6, 3, x[6:12], sol)
+        if plastic_impact(fp, 6, 3, x[6:12], sol) == 0.0:
+            return b7_singular_impact(x_plus, impulse)
         for k in range(3):
             new[k] = sol[6 + k]
         # The impulse that holds the old foot: rows 7, 8, 0 of the free-foot balance.
@@ -547,6 +549,16 @@ def reset(ph, i, t, x, p, x_plus, impulse):
     if min(lift_heel, lift_toe) <= 0.0:
         return 4
     return b7_contact_code(ph, x_plus, p)
+
+
+@_jit
+def b7_singular_impact(x_plus, impulse):
+    """Code 6, ``Biped7.heel_strike``'s singular impact matrix: NaN state and impulse."""
+    for j in range(12):
+        x_plus[j] = np.nan
+    for k in range(6):
+        impulse[k] = np.nan
+    return 6
 
 
 @_jit

@@ -78,7 +78,9 @@ def solve_in_place(A, b, n):
 @_jit
 def plastic_impact(flat, ne, k, dq_minus, sol):
     """Compiled :func:`hybridgait.hybrid.impacts.plastic_impact` from the generated
-    flat ``(Me, J)`` output: ``sol[:ne] = dq+``, ``sol[ne:ne+k] = Lambda``."""
+    flat ``(Me, J)`` output: ``sol[:ne] = dq+``, ``sol[ne:ne+k] = Lambda``.  Returns
+    the determinant of the KKT matrix (0 where it is singular: ``sol`` is then not
+    a solution)."""
     n = ne + k
     Kk = np.zeros((n, n))
     for r in range(ne):
@@ -96,7 +98,7 @@ def plastic_impact(flat, ne, k, dq_minus, sol):
         sol[r] = acc
     for r in range(k):
         sol[ne + r] = 0.0
-    solve_in_place(Kk, sol, n)
+    return solve_in_place(Kk, sol, n)
 
 
 @_inline
