@@ -11,7 +11,8 @@ biped closed by the walking controller of Machado et al.):
 * a 1000-map sweep (independent maps of perturbed cycle states) on each, and for
   the compass gait on the plain C reference (``c_reference.py``, built with gcc
   into a temporary directory);
-* for the 7-link biped, one closed-loop step on the three paths, a Newton solve and a
+* for the 7-link biped, one closed-loop step on the three paths, a Newton solve, a
+  200-point continuation in the commanded step length (``controller=``) and a
   sweep on the fast path (the baseline's and the reference's sweeps are timed on a
   few maps and scaled), and the step cost against the width of the law's smoothing
   layer;
@@ -49,6 +50,8 @@ from hybridgait import fast  # noqa: E402
 TOL = hg.Tolerances(rtol=1e-10, atol=1e-10)
 #: Arclength step of the 200-point continuation, small enough that every point exists.
 CONT_STEP = {"compass gait": 2e-5, "simplest walker": 2e-5, "kneed walker": 2e-5}
+#: The biped's continuation in the commanded step length (m, with the state's arclength).
+BIPED_CONT_STEP = 2e-4
 
 
 def timed(fn, repeats, number=1):
@@ -187,6 +190,26 @@ def bench_biped7(args, rng):
     r["newton_fast_multipliers"] = [float(abs(m)) for m in lc.multipliers]
     if not args.quick:
         r["newton_scipy"] = timed(lambda: hg.find_limit_cycle(robot, x3, controller=ctrl, tol=tol), 1)
+    # Continuation in the commanded step length (a gait parameter of the controller),
+    # pseudo-arclength with a fixed step, no detection; the reference runs a few points,
+    # scaled to the fast branch's length (about 40 s a point).
+    from hybridgait.analysis import continue_cycles
+
+    n_cont = 200 if not args.quick else 20
+    ckw = dict(start=lc, stop=0.2, step=BIPED_CONT_STEP, max_step=BIPED_CONT_STEP, controller=ctrl,
+               tol=tol, detect=False)
+    t = time.perf_counter()
+    br = continue_cycles(robot, "step_length", backend="fast", max_points=n_cont, **ckw)
+    r["cont_fast"] = time.perf_counter() - t
+    r["cont_points"] = len(br)
+    r["cont_values"] = [float(br.values[0]), float(br.values[-1])]
+    if not args.quick:
+        n_ref = 3
+        t = time.perf_counter()
+        bs = continue_cycles(robot, "step_length", max_points=n_ref, **ckw)
+        r["cont_scipy"] = (time.perf_counter() - t) * (len(br) - 1) / (len(bs) - 1)
+        r["cont_points_scipy"] = len(bs)
+        r["cont_max_value_diff"] = float(np.max(np.abs(bs.values - br.values[:len(bs)])))
     # Sweep: independent maps from rest poses of step lengths and hip ratios within 2 %
     # of the nominal ones; the baseline and the reference run ``n_slow`` of them, scaled
     # to the sweep's size.
@@ -306,9 +329,14 @@ def table(rows, proc):
             line += (f"; bifurcation diagram 1000 slopes x 200 iterates: {r['bifurcation_1000x200_fast_2']:.1f} s "
                      f"on 2 threads ({r['bifurcation_completed']} slopes walked all 200 steps)")
         if "cont_points" in r:
-            line += (f"; continuation {r['cont_points']} points fast, {r['cont_points_scipy']} scipy"
+            line += (f"; continuation {r['cont_points']} points fast, {r.get('cont_points_scipy', 0)} scipy"
                      + (f" (parameter values differ by {r['cont_max_value_diff']:.1e})"
                         if "cont_max_value_diff" in r else ""))
+        if "smoothing_study" in r and "cont_values" in r:
+            line += (f"; step-length continuation from {r['cont_values'][0]:.4f} to "
+                     f"{r['cont_values'][1]:.4f} m" + (f", the reference's scaled from its first "
+                                                     f"{r['cont_points_scipy']} points"
+                                                     if "cont_points_scipy" in r else ""))
         if "smoothing_study" in r:
             line += (f"; one step: {r['step_nfev_scipy']} right-hand sides on the reference, "
                      f"{r['step_nfev_fast']} on the fast path, end states {r['step_max_state_diff']:.1e} apart; "

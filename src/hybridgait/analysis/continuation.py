@@ -74,6 +74,20 @@ def check_param(model, param, setter=None):
     return float(getattr(model, param))
 
 
+def _check_gait_param(controller, param, setter):
+    """The value of the closed loop's gait parameter ``param`` (ValueError otherwise)."""
+    allowed = getattr(controller, "OUTPUT_PARAMETERS", None)
+    if allowed is None:
+        raise ValueError(f"controller must be a TwistingWalkingController, got {type(controller).__name__}")
+    if setter is not None:
+        raise ValueError("setter applies to model parameters; with a controller, param is a gait "
+                         "parameter of the controller and no setter is used")
+    if param not in allowed:
+        raise ValueError(f"with a controller, param must be one of {list(allowed)} (its gait "
+                         f"parameters), got {param!r}")
+    return float(getattr(controller.outputs, param))
+
+
 @dataclass(frozen=True)
 class Bifurcation:
     """A located bifurcation of a branch.
@@ -211,24 +225,47 @@ class Branch:
 
 
 class _Problem:
-    """``F(z, p)`` and its derivatives for one model, parameter and period."""
+    """``F(z, p)`` and its derivatives for one model, parameter and period.
 
-    def __init__(self, model, param, period, tol, method, setter=None, backend="scipy"):
+    With a ``controller`` (the 7-link biped's closed loop) ``param`` is one of its gait
+    parameters (``TwistingWalkingController.OUTPUT_PARAMETERS``) and the model is fixed.
+    """
+
+    def __init__(self, model, param, period, tol, method, setter=None, backend="scipy",
+                 controller=None):
         self.model, self.param, self.period, self.tol, self.method = model, param, period, tol, method
-        self.setter, self.backend = setter, backend
-        self.sec = model.hybrid.section
+        self.setter, self.backend, self.controller = setter, backend, controller
+        self.sec = (model.hybrid.section if controller is None
+                    else model.hybrid_system(controller=controller).section)
         self.d = self.sec.dim
+        self._controllers = {}
 
     def at(self, p):
+        """The model at parameter value ``p``."""
+        if self.controller is not None:
+            return self.model
         return set_params(self.model, {self.param: p}, self.setter)
+
+    def controller_at(self, p):
+        """The controller at parameter value ``p`` (None for open-loop models); the
+        same object for the same value, so that compiled bindings are reused."""
+        if self.controller is None:
+            return None
+        c = self._controllers.get(float(p))
+        if c is None:
+            if len(self._controllers) >= 32:
+                self._controllers.clear()
+            c = self._controllers[float(p)] = self.controller.with_outputs(**{self.param: p})
+        return c
 
     def residual(self, z, p):
         fz, _ = section_map(self.at(p), z, period=self.period, tol=self.tol, method=self.method,
-                            backend=self.backend)
+                            backend=self.backend, controller=self.controller_at(p))
         return None if fz is None else fz - z
 
-    def map_jacobian(self, m, z):
-        """``(P^period(z), J)`` of the model ``m``; ``(None, None)`` if a map fails."""
+    def map_jacobian(self, m, z, controller=None):
+        """``(P^period(z), J)`` of the model ``m`` (closed by ``controller``);
+        ``(None, None)`` if a map fails."""
         if self.backend == "fast":
             from ..fast import section_map_jacobian_fast
 
@@ -237,16 +274,18 @@ class _Problem:
             try:
                 # The reference path validates the lifted state (model.validate_state) too.
                 check_state(m, self.sec.lift(np.asarray(z, float)))
-                return section_map_jacobian_fast(m, z, period=self.period, tol=self.tol)
+                return section_map_jacobian_fast(m, z, period=self.period, tol=self.tol,
+                                                 controller=controller)
             except ValueError:  # an iterate outside the model's state domain
                 return None, None
-        fz, J, _ = section_map_jacobian(m, z, period=self.period, tol=self.tol, method=self.method)
+        fz, J, _ = section_map_jacobian(m, z, period=self.period, tol=self.tol, method=self.method,
+                                        controller=controller)
         return fz, J
 
     def extended(self, u):
         """``(F, [J - I, dF/dp])`` at ``u = (z, p)``; None if a map fails."""
         z, p = u[:-1], u[-1]
-        fz, J = self.map_jacobian(self.at(p), z)
+        fz, J = self.map_jacobian(self.at(p), z, self.controller_at(p))
         if fz is None:
             return None
         h = self.tol.fd_step * max(1.0, abs(p))
@@ -288,14 +327,19 @@ class _Problem:
 
     def cycle(self, u):
         """The :class:`LimitCycle` at ``u`` (Newton at fixed p polishes it)."""
-        return _solve(self.at(u[-1]), self.sec.lift(u[:-1]), self.period, self.tol, self.method,
-                      self.backend)
+        return self.solve(u[-1], self.sec.lift(u[:-1]))
+
+    def solve(self, p, guess):
+        """:func:`find_limit_cycle` at parameter value ``p`` from the full-layout ``guess``."""
+        return _solve(self.at(p), guess, self.period, self.tol, self.method, self.backend,
+                      self.controller_at(p))
 
 
-def _solve(model, guess, period, tol, method, backend="scipy"):
+def _solve(model, guess, period, tol, method, backend="scipy", controller=None):
     """:func:`find_limit_cycle`, with a guess outside the state domain a failed search."""
     try:
-        return find_limit_cycle(model, guess, period=period, tol=tol, method=method, backend=backend)
+        return find_limit_cycle(model, guess, period=period, tol=tol, method=method, backend=backend,
+                                controller=controller)
     except ValueError as exc:
         d = model.hybrid.section.dim
         n = len(model.state_names)
@@ -319,7 +363,7 @@ def _tests(J):
 def continue_cycles(model, param, *, start, stop, method="pseudo-arclength", step=None,
                     min_step=None, max_step=None, max_points=400, tol=None, detect=True,
                     locate_tol=1e-10, integrator="DOP853", setter=None, progress=False,
-                    backend="scipy") -> Branch:
+                    backend="scipy", controller=None) -> Branch:
     """Follow a periodic gait in the parameter ``param`` from ``start`` toward ``stop``.
 
     Parameters
@@ -356,13 +400,21 @@ def continue_cycles(model, param, *, start, stop, method="pseudo-arclength", ste
         ``"fast"``: maps, Jacobians (compiled variational equations) and the Newton
         polish of :func:`find_limit_cycle` on the compiled backend (DOP853 only);
         the branch agrees with the reference one to within the integration tolerance.
+    controller : TwistingWalkingController, optional
+        Close the 7-link biped's loop with it; ``param`` is then one of its gait
+        parameters (``step_length``, ``hip_ratio``, ``foot_height``,
+        ``target_offset``), changed by ``controller.with_outputs``, and ``start`` a
+        cycle of the closed loop.
 
     Returns
     -------
     Branch
     """
     tol = DEFAULT_TOLERANCES if tol is None else tol
-    p0 = check_param(model, param, setter)
+    if controller is None:
+        p0 = check_param(model, param, setter)
+    else:
+        p0 = _check_gait_param(controller, param, setter)
     if backend not in ("scipy", "fast"):
         raise ValueError(f"backend must be 'scipy' or 'fast', got {backend!r}")
     if backend == "fast":
@@ -386,7 +438,7 @@ def continue_cycles(model, param, *, start, stop, method="pseudo-arclength", ste
         raise ValueError(f"step must be > 0, got {step!r}")
     min_step = step / 1000 if min_step is None else float(min_step)
     max_step = 4 * step if max_step is None else float(max_step)
-    prob = _Problem(model, param, start.period, tol, integrator, setter, backend)
+    prob = _Problem(model, param, start.period, tol, integrator, setter, backend, controller)
     u = np.r_[prob.sec.reduce(start.state), p0]
     ext = prob.extended(u)
     if ext is None:
@@ -406,7 +458,7 @@ def continue_cycles(model, param, *, start, stop, method="pseudo-arclength", ste
             # Secant predictor in z once two points exist.
             z_pred = u[:-1] if len(us) < 2 else u[:-1] + (us[-1][:-1] - us[-2][:-1]) * (
                 (p_new - u[-1]) / (us[-1][-1] - us[-2][-1]))
-            c = _solve(prob.at(p_new), prob.sec.lift(z_pred), prob.period, tol, integrator, backend)
+            c = prob.solve(p_new, prob.sec.lift(z_pred))
             ok = c.success and c.period == prob.period
             new = (np.r_[prob.sec.reduce(c.state), p_new], c.jacobian, c) if ok else None
             iters = c.iterations if ok else 99
@@ -433,7 +485,7 @@ def continue_cycles(model, param, *, start, stop, method="pseudo-arclength", ste
             # Land exactly on stop: a natural corrector at p = stop from the secant.
             frac = (stop - u[-1]) / (u_new[-1] - u[-1])
             z_pred = u[:-1] + frac * (u_new[:-1] - u[:-1])
-            c = _solve(prob.at(stop), prob.sec.lift(z_pred), prob.period, tol, integrator, backend)
+            c = prob.solve(stop, prob.sec.lift(z_pred))
             if c.success:
                 u_new, J_new = np.r_[prob.sec.reduce(c.state), stop], c.jacobian
             else:

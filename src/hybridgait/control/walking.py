@@ -2,6 +2,8 @@
 linearization (eq. 17-18) and an auxiliary law, by default their eq. (20)."""
 from __future__ import annotations
 
+import copy
+import dataclasses
 from typing import Callable, NamedTuple
 
 import numpy as np
@@ -141,6 +143,23 @@ class TwistingWalkingController:
         self.law = law
         self.n_states = int(law.n_states(6)) if hasattr(law, "n_states") else 0
         self._scalar_loop = self.scalar_closed_loop()
+
+    #: The gait parameters :meth:`with_outputs` can change (fields of :class:`WalkingOutputs`).
+    OUTPUT_PARAMETERS = ("step_length", "hip_ratio", "foot_height", "target_offset")
+
+    def with_outputs(self, **changes) -> "TwistingWalkingController":
+        """A copy of this controller with gait parameters of its outputs changed
+        (``step_length``, ``hip_ratio``, ``foot_height``, ``target_offset``; SI units as
+        in the constructor).  Plant, controller model and law are shared.  Used by
+        :func:`hybridgait.analysis.continue_cycles` to follow a gait in them."""
+        bad = sorted(set(changes) - set(self.OUTPUT_PARAMETERS))
+        if bad:
+            raise ValueError(f"with_outputs: {bad[0]!r} is not a gait parameter; allowed: "
+                             f"{', '.join(self.OUTPUT_PARAMETERS)}")
+        new = copy.copy(self)
+        new.outputs = dataclasses.replace(self.outputs, **{k: float(v) for k, v in changes.items()})
+        new._scalar_loop = new.scalar_closed_loop()
+        return new
 
     def scalar_closed_loop(self, plant=None):
         """The closed loop in Python floats for scalar right-hand sides, or None.
