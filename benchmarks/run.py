@@ -203,6 +203,7 @@ def bench_biped7(args, rng):
     r["cont_fast"] = time.perf_counter() - t
     r["cont_points"] = len(br)
     r["cont_values"] = [float(br.values[0]), float(br.values[-1])]
+    r["cont_status"] = br.message
     if not args.quick:
         n_ref = 3
         t = time.perf_counter()
@@ -334,7 +335,7 @@ def table(rows, proc):
                         if "cont_max_value_diff" in r else ""))
         if "smoothing_study" in r and "cont_values" in r:
             line += (f"; step-length continuation from {r['cont_values'][0]:.4f} to "
-                     f"{r['cont_values'][1]:.4f} m" + (f", the reference's scaled from its first "
+                     f"{r['cont_values'][1]:.4f} m ({r.get('cont_status', '')})" + (f", the reference's scaled from its first "
                                                      f"{r['cont_points_scipy']} points"
                                                      if "cont_points_scipy" in r else ""))
         if "smoothing_study" in r:
