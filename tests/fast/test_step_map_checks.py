@@ -139,6 +139,7 @@ def test_a_start_check_disagreement_falls_back_to_the_model(monkeypatch):
     import dataclasses
 
     from hybridgait.fast import _api
+    from hybridgait.hybrid.tolerances import DEFAULT_TOLERANCES
 
     model = hg.CompassGait()
     b = _api.bind(model)
@@ -147,4 +148,10 @@ def test_a_start_check_disagreement_falls_back_to_the_model(monkeypatch):
     x = np.array([1.65, -0.2, -0.5, 0.1])  # th_st past pi/2: start_ok rejects it
     assert not b.mod.start_ok(x, b.p)
     r = hg.step_map(model, x, backend="fast")
-    assert r.status in ("fell", "invalid", "completed", "no_impact") and r.message
+    # The map ran (a rejected start would come back with no evaluations), unchecked:
+    # the header of the compiled map without the check.
+    out = np.empty(b.out_size)
+    b.mod.run_packed(b.ptab, b.gtab, x, b.p, b.ph0, 1, _api._tolv_cached(b, DEFAULT_TOLERANCES, 0.0),
+                     0, out)
+    assert r.nfev > 0 and r.nfev == int(out[5])
+    assert r.status == _api._STATUS[int(out[0])]

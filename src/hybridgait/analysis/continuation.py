@@ -263,9 +263,9 @@ class _Problem:
                             backend=self.backend, controller=self.controller_at(p))
         return None if fz is None else fz - z
 
-    def map_jacobian(self, m, z, controller=None):
-        """``(P^period(z), J)`` of the model ``m`` (closed by ``controller``);
-        ``(None, None)`` if a map fails."""
+    def map_jacobian(self, z, p):
+        """``(P^period(z), J)`` at parameter value ``p``; ``(None, None)`` if a map fails."""
+        m, controller = self.at(p), self.controller_at(p)
         if self.backend == "fast":
             from ..fast import section_map_jacobian_fast
 
@@ -285,7 +285,7 @@ class _Problem:
     def extended(self, u):
         """``(F, [J - I, dF/dp])`` at ``u = (z, p)``; None if a map fails."""
         z, p = u[:-1], u[-1]
-        fz, J = self.map_jacobian(self.at(p), z, self.controller_at(p))
+        fz, J = self.map_jacobian(z, p)
         if fz is None:
             return None
         h = self.tol.fd_step * max(1.0, abs(p))

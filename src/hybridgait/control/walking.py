@@ -26,6 +26,16 @@ def _singular(det, q0, q3, q4):
         f"(8 l1 l4 l5 cos q1 sin(q4 - q5); q1 = {q0:.4f}, q4 - q5 = {q3 - q4:.4f} rad)")
 
 
+def _reduced_commanded(J0, J1, J2, r, limit, q):
+    """``ddq`` with ``J_h ddq = r`` for ``J_h`` with first rows ``J0, J1, J2`` and the unit
+    rows ``e2, e3, e6`` (:func:`~hybridgait.control.outputs.reduced_solve`); raises
+    :class:`SingularDecouplingError` where ``|det J_h| <= limit``."""
+    det = reduced_determinant(J0, J1, J2)
+    if not abs(det) > limit:
+        raise _singular(det, q[0], q[3], q[4])
+    return reduced_solve(J0, J1, J2, r, det)
+
+
 _UNIT_ROWS = [[0.0, 1.0, 0.0, 0.0, 0.0, 0.0], [0.0, 0.0, 1.0, 0.0, 0.0, 0.0], [0.0, 0.0, 0.0, 0.0, 0.0, 1.0]]
 
 
@@ -49,10 +59,8 @@ def linearizing_torques(model, outputs, x, v, evaluated=None):
     scale = 8.0 * model.l1 * model.l4 * model.l5
     Jl = Jh.tolist() if isinstance(Jh, np.ndarray) and Jh.shape == (6, 6) else None
     if Jl is not None and Jl[3:] == _UNIT_ROWS:
-        det = reduced_determinant(Jl[0], Jl[1], Jl[2])
-        if not abs(det) > SINGULAR_DETERMINANT * scale:
-            raise _singular(det, q[0], q[3], q[4])
-        ddq = np.array(reduced_solve(Jl[0], Jl[1], Jl[2], (np.asarray(v, float) - bias).tolist(), det))
+        ddq = np.array(_reduced_commanded(Jl[0], Jl[1], Jl[2], (np.asarray(v, float) - bias).tolist(),
+                                          SINGULAR_DETERMINANT * scale, q))
     else:
         det = np.linalg.det(Jh)
         if not abs(det) > SINGULAR_DETERMINANT * scale:
@@ -187,10 +195,8 @@ class TwistingWalkingController:
             q, dq = x[:6], x[6:12]
             y, dy, J0, J1, J2, b = evaluate(cm, q, dq)
             v = vlaw(y, dy)
-            det = reduced_determinant(J0, J1, J2)
-            if not abs(det) > limit:
-                raise _singular(det, q[0], q[3], q[4])
-            return reduced_solve(J0, J1, J2, [v[0] - b[0], v[1] - b[1], v[2] - b[2], v[3], v[4], v[5]], det)
+            return _reduced_commanded(J0, J1, J2, [v[0] - b[0], v[1] - b[1], v[2] - b[2], v[3], v[4], v[5]],
+                                      limit, q)
 
         def torques(x, ddq_c):
             u = inverse(x, ddq_c, pc)

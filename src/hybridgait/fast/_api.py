@@ -350,23 +350,34 @@ def _run_packed(model, b, x0, x_phase, ph0, steps, tolv, limit):
         x = np.ascontiguousarray(x_phase, dtype=float)
     out = np.empty(_HEAD + nf + cap * per)
     b.mod.run_packed(b.ptab, b.gtab, x, b.p, ph0, steps, tolv, 0, out)
-    head = out[:8].tolist()
-    status, t_end, ph, done, k_imp, nfev, gi, code = head
+    status, t_end, ph, done, k_imp, nfev, gi, code = out[:8].tolist()
     status, ph, done, k_imp, nfev, gi, code = (int(v) for v in (status, ph, done, k_imp, nfev, gi, code))
-    phase_names, guards, dims = b.spec.phases, b.spec.guards, b.spec.impulse_dims
-    impacts = []
-    for k in range(min(k_imp, cap)):
-        o = _HEAD + nf + k * per
-        t, src, g, tgt, ends, step = out[o:o + 6].tolist()
-        src, g, tgt, step = int(src), int(g), int(tgt), int(step)
-        kind = guards[src][g]
-        impacts.append(Impact(t, kind, phase_names[src], phase_names[tgt],
-                              out[o + 6:o + 6 + nf].copy(), out[o + 6 + nf:o + 6 + 2 * nf].copy(),
-                              out[o + 6 + 2 * nf:o + 6 + 2 * nf + _impulse_dim(b, src, kind)].copy(),
-                              step, ends != 0))
-    st, message = _outcome(b, _STATUS[status], steps, limit, done, phase_names[ph], ph, gi, code,
+    impacts = _packed_impacts(b, out, min(k_imp, cap))
+    st, message = _outcome(b, _STATUS[status], steps, limit, done, b.spec.phases[ph], ph, gi, code,
                            t_end, impacts, out[_HEAD:_HEAD + nf])
-    return st, message, t_end, ph, done, nfev, tuple(impacts), out[_HEAD:_HEAD + nf].copy()
+    return st, message, t_end, ph, done, nfev, impacts, out[_HEAD:_HEAD + nf].copy()
+
+
+def _packed_impacts(b, out, count):
+    """The first ``count`` impacts of ``run_packed``'s output ``out``, as ``Impact``
+    objects holding views of ``out`` (the caller's own buffer: no copies needed)."""
+    nf = b.nf
+    per = 6 + 2 * nf + 8
+    phase_names, guards = b.spec.phases, b.spec.guards
+    impacts = []
+    o = _HEAD + nf
+    for _ in range(count):
+        t, src, g, tgt, ends, step = out[o:o + 6].tolist()
+        src = int(src)
+        kind = guards[src][int(g)]
+        a = o + 6
+        impacts.append(_frozen(Impact, t=t, kind=kind, source=phase_names[src],
+                               target=phase_names[int(tgt)], state_minus=out[a:a + nf],
+                               state_plus=out[a + nf:a + 2 * nf],
+                               impulse=out[a + 2 * nf:a + 2 * nf + _impulse_dim(b, src, kind)],
+                               step=int(step), ends_step=ends != 0))
+        o += per
+    return tuple(impacts)
 
 
 def _simulate_packed(model, b, x0, x_phase, ph0, steps, tolv, limit, t0):
@@ -426,26 +437,10 @@ def step_map_fast(model, x, *, tol=None, method="DOP853", controller=None, t0=0.
         b.mod.run_packed(b.ptab, b.gtab, xin, b.p, b.ph0, 1, tolv, 0, out)
     status, t_end, ph, done, k_imp, nfev, gi, code, step_length, _ = out[:_HEAD].tolist()
     status, k_imp, nfev = int(status), int(k_imp), int(nfev)
-    spec = b.spec
-    phase_names, guards, dims = spec.phases, spec.guards, spec.impulse_dims
-    per = 6 + 2 * nf + 8
-    impacts = []
-    o = _HEAD + nf
-    for _ in range(min(k_imp, spec.impacts_per_step + 1)):
-        t, src, g, tgt, ends, step = out[o:o + 6].tolist()
-        src = int(src)
-        a = o + 6
-        # ``out`` is this call's own buffer: its slices need no copies.
-        impacts.append(_frozen(Impact, t=t, kind=guards[src][int(g)], source=phase_names[src],
-                               target=phase_names[int(tgt)], state_minus=out[a:a + nf],
-                               state_plus=out[a + nf:a + 2 * nf],
-                               impulse=out[a + 2 * nf:a + 2 * nf + dims[src]], step=int(step),
-                               ends_step=ends != 0))
-        o += per
-    impacts = tuple(impacts)
+    impacts = _packed_impacts(b, out, min(k_imp, b.spec.impacts_per_step + 1))
     if status != 0:
         ph, done, gi, code = int(ph), int(done), int(gi), int(code)
-        st, message = _outcome(b, _STATUS[status], 1, b.limit, done, phase_names[ph], ph, gi, code,
+        st, message = _outcome(b, _STATUS[status], 1, b.limit, done, b.spec.phases[ph], ph, gi, code,
                                t_end, impacts, out[_HEAD:_HEAD + nf])
         return StepResult(False, st, message, np.full(nf, np.nan), np.nan, np.nan, impacts, nfev)
     last = impacts[-1]

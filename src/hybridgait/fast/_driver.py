@@ -14,10 +14,10 @@ of :func:`hybridgait.hybrid.integrate.integrate_phase`) compiled in one piece:
 
 A model enters as compiled functions (see :mod:`.kernels`), all taking the
 phase index ``ph``: ``rhs(ph, t, x, p, out)``, ``jac(ph, t, x, p, out)`` (flat
-``n x n`` row-major ``df/dx``), ``guards(ph, t, x, p, out)`` (all guard values)
-with ``guards_f(ph, t, x, f, p, out)`` (the same given ``f = rhs(t, x)``, called
-after every accepted step with DOP853's last stage; ``kernels/common.py`` has a
-default that ignores ``f``) and ``guard(ph, i, t, x, p)`` (one, for Brent), ``armed(ph, i, t,
+``n x n`` row-major ``df/dx``), ``guards_f(ph, t, x, f, p, out)`` (all guard values,
+given ``f = rhs(t, x)``: called after every accepted step with DOP853's last stage;
+``kernels/common.py``'s default ignores ``f`` and calls the model's ``guards(ph, t,
+x, p, out)``) and ``guard(ph, i, t, x, p)`` (one, for Brent), ``armed(ph, i, t,
 x, p)``, ``reset(ph, i, t, x, p, x_plus, impulse) -> code`` (0: valid) and
 ``embed(ph, x, out)`` (phase layout to the full layout), plus integer tables of
 the guards (direction, kind, arming rule, target phase, ends-step).

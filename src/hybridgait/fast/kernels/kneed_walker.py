@@ -76,27 +76,11 @@ def knee_torque(t, z, p):
 
 
 @_inline
-def guards(ph, t, x, p, out):
-    # KneedWalker._build_hybrid: (knee, early, un_lift, fall_backward(3), fall_forward)
-    # unlocked, (heel, unlock, lo_lift, fall_backward(2), fall_forward) locked.
-    if ph == 0:
-        out[0] = x[2] - x[1]
-        out[1] = kw_points_t(x, p)[7]
-        out[2] = normal_force(0, t, x, p)
-        out[3] = x[3]
-        out[4] = x[0] + _HALF_PI
-    else:
-        out[0] = x[0] + x[1]
-        out[1] = knee_torque(t, x, p)
-        out[2] = normal_force(1, t, x, p)
-        out[3] = x[2]
-        out[4] = x[0] + _HALF_PI
-
-
-@_inline
 def guards_f(ph, t, x, f, p, out):
-    # ``guards`` with the accelerations of the step's last stage ``f = rhs(t, x)``:
-    # the same values (the right-hand side is autonomous), one evaluation fewer.
+    # KneedWalker._build_hybrid: (knee, early, un_lift, fall_backward(3), fall_forward)
+    # unlocked, (heel, unlock, lo_lift, fall_backward(2), fall_forward) locked.  The
+    # force and torque guards take the accelerations of the step's last stage
+    # ``f = rhs(t, x)`` (the engine's only call of the guards; no ``guards`` of its own).
     if ph == 0:
         out[0] = x[2] - x[1]
         out[1] = kw_points_t(x, p)[7]
@@ -113,7 +97,7 @@ def guards_f(ph, t, x, f, p, out):
 
 @_jit
 def guard(ph, i, t, x, p):
-    # One guard of ``guards``, for Brent: the force and torque guards need the
+    # One guard of ``guards_f``, for Brent: the force and torque guards need the
     # accelerations, and only the guard being located should pay for them.
     if ph == 0:
         if i == 0:
