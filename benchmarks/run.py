@@ -14,8 +14,8 @@ biped closed by the walking controller of Machado et al.):
 * for the 7-link biped, one closed-loop step on the three paths, a Newton solve, a
   200-point continuation in the commanded step length (``controller=``) and a
   sweep on the fast path (the baseline's and the reference's sweeps are timed on a
-  few maps and scaled), and the step cost against the width of the law's smoothing
-  layer;
+  few maps and scaled), the step cost against the width of the law's smoothing
+  layer, and one step with the super-twisting law (a law with internal states);
 * for the kneed walker, the brute-force bifurcation diagram (1000 slopes x 200
   iterates) on the fast path with 2 threads;
 * the peak resident memory of a 10^5-map streamed sweep (in a child process, next
@@ -242,6 +242,19 @@ def bench_biped7(args, rng):
                       "fast_ms": 1e3 * timed(lambda: hg.step_map(robot, x, controller=c, tol=tol,
                                                                  backend="fast"), args.repeats)})
     r["smoothing_study"] = layer
+    # A law with internal states: the super-twisting law's 6 integral states ride in the
+    # phase state (18 states) on both paths.
+    from hybridgait.control import SuperTwistingLaw
+
+    st = TwistingWalkingController(robot, law=SuperTwistingLaw(2.5, 1.0, 0.5))
+    ref = hg.step_map(robot, x, controller=st, tol=tol)
+    got = hg.step_map(robot, x, controller=st, tol=tol, backend="fast")
+    r["super_twisting"] = {
+        "scipy_ms": 1e3 * timed(lambda: hg.step_map(robot, x, controller=st, tol=tol), slow_reps),
+        "fast_ms": 1e3 * timed(lambda: hg.step_map(robot, x, controller=st, tol=tol, backend="fast"),
+                               args.repeats),
+        "nfev_scipy": ref.nfev, "nfev_fast": got.nfev, "status": got.status,
+        "max_state_diff": float(np.max(np.abs(ref.state - got.state)))}
     return r
 
 
@@ -349,6 +362,12 @@ def table(rows, proc):
                 lines.append(f"  - eps {e['smoothing']:.0e}: {e['nfev']} rhs, {e['accepted_steps']} steps, "
                              f"smallest {e['min_step']:.2e} s, {e['fast_ms']:.2f} ms, step time "
                              f"{e['step_time']:.9f} s")
+            if "super_twisting" in r:
+                e = r["super_twisting"]
+                lines.append(f"  super-twisting law (2.5, 1.0, 0.5), one step: {e['scipy_ms']:.1f} ms reference, "
+                             f"{e['fast_ms']:.2f} ms fast (ratio {e['scipy_ms'] / e['fast_ms']:.0f}), "
+                             f"{e['nfev_scipy']} / {e['nfev_fast']} rhs, {e['status']}, end states "
+                             f"{e['max_state_diff']:.1e} apart")
             continue
         lines.append(line)
     for k, v in proc.items():

@@ -184,13 +184,17 @@ def test_batch_rows_are_single_maps(robot):
         fast.step_map_batch(robot, X, controller=ctrl, params={"m3": 21.0})
 
 
-def test_section_jacobian_matches_reference(robot):
+@pytest.mark.parametrize("law", [None, SuperTwistingLaw(2.5, 1.0, 0.5)], ids=["finite_time", "super_twisting"])
+def test_section_jacobian_matches_reference(robot, law):
     """Compiled variational equations (law linearized at the state, as the reference)
-    against the reference's, on a loose tolerance and a wide layer (cheap reference)."""
+    against the reference's, on a loose tolerance and a wide layer (cheap reference).
+    With the super-twisting law the variational equations have 18 states (its 6
+    integral states, reset to 0 at every step)."""
     from hybridgait.analysis.jacobian import section_map_jacobian
 
     tol = hg.Tolerances(rtol=1e-7, atol=1e-9)
-    ctrl = TwistingWalkingController(robot, smoothing=1e-3)
+    ctrl = (TwistingWalkingController(robot, smoothing=1e-3) if law is None
+            else TwistingWalkingController(robot, law=law))
     x = hg.step_map(robot, ctrl.start_state(), controller=ctrl, tol=tol, backend="fast").state
     z = robot.section().reduce(x)
     f_ref, J_ref, _ = section_map_jacobian(robot, z, tol=tol, controller=ctrl)
@@ -204,8 +208,11 @@ def test_unsupported_closed_loops_raise(robot):
     x = TwistingWalkingController(robot).start_state()
     with pytest.raises(ValueError, match="controller"):
         hg.step_map(robot, x, backend="fast")  # the passive biped is not compiled
-    st = TwistingWalkingController(robot, law=SuperTwistingLaw())
-    with pytest.raises(ValueError, match="SuperTwistingLaw"):
+    class MyLaw(SuperTwistingLaw):  # a subclass may change the formula: not compiled
+        pass
+
+    st = TwistingWalkingController(robot, law=MyLaw())
+    with pytest.raises(ValueError, match="compiles the laws .*SuperTwistingLaw.*got MyLaw"):
         hg.step_map(robot, x, controller=st, backend="fast")
     ctrl = TwistingWalkingController(robot)
     crowd = [ExternalForce("hip", (5.0, 0.0), 0.1, 0.2) for _ in range(3)]
@@ -303,3 +310,69 @@ def test_singular_impact_has_the_reference_code(robot):
     assert b.spec.reasons[code - 1] == "impact matrix is singular"
     assert np.all(np.isnan(x_plus)) and np.all(np.isnan(impulse[:6]))
     assert "singular" in robot.heel_strike(x).reason
+
+
+# -- the super-twisting law: 6 integral states in the phase state ----------------------
+
+SUPER = SuperTwistingLaw(2.5, 1.0, 0.5)
+
+
+def test_super_twisting_vector_field_and_jacobian_are_the_references(robot):
+    """The compiled 18-state vector field (joint states, then the law states ``w``)
+    and its Jacobian against the reference phase's, at states along the walk with
+    nonzero ``w`` (a plant/controller model error, so the plant's dynamics are used)."""
+    wrong = hg.Biped7(m1=10.1, m3=20.4)
+    ctrl = TwistingWalkingController(robot, law=SUPER, controller_model=wrong)
+    ph = robot.hybrid_system(controller=ctrl).phases["single_support"]
+    b = fast._api.bind(robot, ctrl)
+    assert b.nk == ph.dim == 18 and b.nf == 12
+    rng = np.random.default_rng(3)
+    x0 = ph.from_full(ctrl.start_state())
+    for _ in range(5):
+        x = x0 + 1e-2 * rng.standard_normal(18)
+        ref = np.asarray(ph.rhs(0.0, x))
+        got = np.empty(18)
+        b.mod.rhs(0, 0.0, x, b.p, got)
+        np.testing.assert_allclose(got, ref, rtol=1e-11, atol=1e-11 * np.abs(ref).max())
+        J_ref = ph.jacobian(0.0, x)
+        J = np.empty(18 * 18)
+        b.mod.jac(0, 0.0, x, b.p, J)
+        assert np.max(np.abs(J.reshape(18, 18) - J_ref)) < 1e-6 * np.abs(J_ref).max()
+
+
+def test_super_twisting_walks_as_the_reference(robot):
+    ctrl = TwistingWalkingController(robot, law=SUPER)
+    ref, got = _compare(robot, ctrl, ctrl.start_state(), steps=2)
+    assert got.success and got.state.shape == (12,)
+    assert all(i.state_minus.shape == i.state_plus.shape == (12,) for i in got.impacts)
+
+
+def test_super_twisting_records_the_torques_it_applied(robot):
+    """The fast path's recorded torques use the law state of each sample (as the
+    reference's, ``tests/control/test_walking.py``): against the same closed loop
+    integrated independently by scipy at the recorded times."""
+    from scipy.integrate import solve_ivp
+
+    ctrl = TwistingWalkingController(robot, law=SUPER)
+    traj = hg.simulate(robot, ctrl.start_state(), controller=ctrl, tol=TOL, backend="fast")
+    assert traj.success and traj.x.shape[1] == 12
+    s = traj.signals
+    assert np.all(np.isfinite(s["torques"])) and np.all(s["contact_ok"])
+    ph = robot.hybrid_system(controller=ctrl).phases["single_support"]
+    rows = np.flatnonzero(traj.t <= 0.6)
+    ref = solve_ivp(ph.rhs, (0.0, traj.t[rows[-1]]), ph.from_full(ctrl.start_state()), method="DOP853",
+                    rtol=1e-11, atol=1e-13, t_eval=traj.t[rows])
+    tau_ref = np.array([ctrl.torques(t, z[:12], z[12:]) for t, z in zip(ref.t, ref.y.T)])
+    err = np.abs(s["torques"][rows] - tau_ref).max()
+    naive = np.abs(np.array([ctrl.torques(t, x) for t, x in zip(traj.t[rows], traj.x[rows])]) - tau_ref).max()
+    assert err < 100 * TOL.rtol * np.abs(tau_ref).max() < 0.01 * naive
+
+
+def test_super_twisting_batch_rows_are_single_maps(robot):
+    ctrl = TwistingWalkingController(robot, law=SUPER)
+    x = ctrl.start_state()
+    one = hg.step_map(robot, x, controller=ctrl, tol=TOL, backend="fast")
+    res = fast.step_map_batch(robot, np.array([x, x]), controller=ctrl, tol=TOL, workers=1)
+    assert res.states.shape == (2, 1, 12) and list(res.status) == ["completed"] * 2
+    assert np.array_equal(res.states[0, 0], one.state)
+    assert res.step_times[0, 0] == one.step_time

@@ -39,8 +39,9 @@ def _check_options(method, max_step, controller, disturbances):
 
 
 #: Laws the compiled closed loop of the 7-link biped knows, by class name: their code
-#: in the kernel and the names of their two gains (see ``fast/kernels/biped7.py``).
-_LAWS = {"FiniteTimeLaw": (0.0, "k1", "k2"), "TwistingLaw": (1.0, "r1", "r2"), "PDLaw": (2.0, "kp", "kd")}
+#: in the kernel and the names of their gains (see ``fast/kernels/biped7.py``).
+_LAWS = {"FiniteTimeLaw": (0.0, "k1", "k2"), "TwistingLaw": (1.0, "r1", "r2"), "PDLaw": (2.0, "kp", "kd"),
+         "SuperTwistingLaw": (3.0, "k1", "k2", "c")}
 
 
 #: Forces the compiled biped applies at once (``fast/kernels/biped7.py``).
@@ -63,15 +64,19 @@ def _biped7_parameters(model, controller, windows) -> np.ndarray:
     if entry is None or type(law) is not getattr(laws, type(law).__name__):
         raise ValueError(f"backend='fast' compiles the laws {sorted(_LAWS)}, got {type(law).__name__}; "
                          "use backend='scipy'")
-    code, g1, g2 = entry
+    code, *names = entry
     o = controller.outputs
-    gains = [np.broadcast_to(np.asarray(getattr(law, g), float), (6,)) for g in (g1, g2)]
+    gains = [np.broadcast_to(np.asarray(getattr(law, g), float), (6,)) for g in names]
+    gains += [np.zeros(6)] * (3 - len(gains))
+    # The reference returns the commanded accelerations only for a stateless law with
+    # the plant as controller model (``Biped7.hybrid_system``).
+    exact = tuple(controller.controller_model.p) == tuple(model.p) and not controller.n_states
     return np.concatenate([
         model.p, controller.controller_model.p,
         [o.step_length, o.hip_ratio, o.foot_height, o.target_offset],
-        [code, float(getattr(law, "alpha", 1.0)), float(law.smoothing)], gains[0], gains[1],
+        [code, float(getattr(law, "alpha", 1.0)), float(law.smoothing)], *gains,
         [0.0 if model.impact == "pinned" else 1.0, float(model.friction), float(model.check_contact)],
-        [float(tuple(controller.controller_model.p) == tuple(model.p))], [float(len(windows))],
+        [float(exact)], [float(len(windows))],
         np.concatenate([_window_row(w, POINTS) for w in windows])])
 
 
@@ -96,7 +101,7 @@ class _Bound:
     spec: object
     hs: object
     p: np.ndarray
-    nf: int
+    nf: int                      # the model's full layout (its state_names)
     ptab: np.ndarray = None      # phase table passed to the kernels (default: the module's)
     gtab: np.ndarray = None      # guard table
     controller: object = None    # the closed loop's controller (7-link biped), else None
@@ -107,6 +112,8 @@ class _Bound:
     step_length: object = None   # model.step_length
     out_size: int = 0            # length of run_packed's output for one step
     check: int = 0               # 1: the kernels check the start state (validate compiled)
+    nk: int = 0                  # the kernels' layout: nf, or the widest phase if wider
+                                 # (the biped's law states); results are cropped to nf
     tolv: dict = field(default_factory=dict, compare=False)  # id(tol) -> (tol, t0, tolv)
 
 
@@ -211,15 +218,17 @@ def _bind(model, controller=None, disturbances=()) -> _Bound:
             want[3, want[3] >= 0] = k  # the heel strike stays in its force window
             if not np.array_equal(gtab[k, :, :nb], want):
                 raise RuntimeError("compiled kernels of Biped7 disagree with its hybrid system's guards")
-        if not np.array_equal(ptab[:, 0], np.full(len(names), mod.PTAB[0, 0])):
+        # 12 joint states, then the law's (super-twisting: 6), as the kernel reads them.
+        if not np.array_equal(ptab[:, 0], np.full(len(names), mod.PTAB[0, 0] + controller.n_states)):
             raise RuntimeError("compiled kernels of Biped7 disagree with its hybrid system's phases")
     nf = len(model.state_names)
+    nk = max(nf, int(np.max(ptab[:, 0])))
     phase0 = hs.phases[hs.initial_phase]
     return _Bound(mod, spec, hs, p, nf, ptab, gtab, controller,
                   ph0=names.index(hs.initial_phase), restrict=phase0.restrict,
                   limit=float(model.max_step_time), validate=getattr(model, "validate_state", None),
-                  step_length=model.step_length,
-                  out_size=_HEAD + nf + (spec.impacts_per_step + 1) * (6 + 2 * nf + 8),
+                  step_length=model.step_length, nk=nk,
+                  out_size=_HEAD + nk + (spec.impacts_per_step + 1) * (6 + 2 * nk + 8),
                   # The compiled check sees the initial phase's layout: only where it is the full one.
                   check=int(bool(mod.HAS_START_CHECK) and phase0.restrict is None))
 
@@ -229,15 +238,16 @@ def _tolv(tol, t0, limit):
 
 
 def run_raw(b: _Bound, x_phase, ph0, steps, tolv, *, want=False, n_rec=0, n_imp=None):
-    """One compiled run; returns the result tuple and the buffers."""
-    nf = b.nf
+    """One compiled run; returns the result tuple and the buffers (in the kernels'
+    layout, ``b.nk`` wide)."""
+    nk = b.nk
     if n_imp is None:
         n_imp = steps * b.spec.impacts_per_step + 1
-    bufs = (np.empty(steps), np.empty((steps, nf)), np.empty(n_imp), np.empty((n_imp, 5), np.int64),
-            np.empty((n_imp, nf)), np.empty((n_imp, nf)), np.zeros((n_imp, 8)),
-            np.empty(n_rec), np.empty((n_rec, nf)), np.empty(n_rec, np.int64), np.empty(nf),
-            np.zeros((nf, nf)))
-    x = np.zeros(nf)
+    bufs = (np.empty(steps), np.empty((steps, nk)), np.empty(n_imp), np.empty((n_imp, 5), np.int64),
+            np.empty((n_imp, nk)), np.empty((n_imp, nk)), np.zeros((n_imp, 8)),
+            np.empty(n_rec), np.empty((n_rec, nk)), np.empty(n_rec, np.int64), np.empty(nk),
+            np.zeros((nk, nk)))
+    x = np.zeros(nk)
     x[:len(x_phase)] = x_phase
     out = b.mod.run(b.ptab, b.gtab, x, b.p, ph0, steps, want, tolv, *bufs)
     return out, bufs
@@ -254,6 +264,7 @@ def simulate_fast(model, x0, *, steps=1, tol=None, method="DOP853", t0=0.0, phas
                                                     x0, steps, tol, phase, max_step_time)
     b = bind(model, controller, disturbances)
     hs = b.hs
+    nf = b.nf
     ph0 = phase_names.index(name)
     x_phase = hs.phases[name].from_full(x0)
     tolv = _tolv(tol, float(t0), limit)
@@ -275,12 +286,18 @@ def simulate_fast(model, x0, *, steps=1, tol=None, method="DOP853", t0=0.0, phas
         src, g, tgt, ends, step = (int(v) for v in imp_i[k])
         kind = b.spec.guards[src][g]
         impacts.append(Impact(float(imp_t[k]), kind, phase_names[src],
-                              phase_names[tgt], imp_xm[k].copy(), imp_xp[k].copy(),
+                              phase_names[tgt], imp_xm[k, :nf].copy(), imp_xp[k, :nf].copy(),
                               imp_imp[k, :_impulse_dim(b, src, kind)].copy(), step, bool(ends)))
     st = _STATUS[status]
     st, message = _outcome(b, st, steps, limit, done, phase_names[ph], ph, gi, code, t_end,
-                           impacts, bufs[10])
-    t_arr, x_arr, p_arr = rec_t[:k_rec].copy(), rec_x[:k_rec].copy(), rec_ph[:k_rec].copy()
+                           impacts, bufs[10][:nf])
+    t_arr, p_arr = rec_t[:k_rec].copy(), rec_ph[:k_rec].copy()
+    if b.nk > nf:
+        # Samples with the law states: the phase's embedding crops them and keeps the
+        # law state of each for the signals, as the reference driver's recording does.
+        x_arr = np.array(hs.phases[name].to_full(rec_x[:k_rec]))
+    else:
+        x_arr = rec_x[:k_rec].copy()
     signals = hs.signals(t_arr, x_arr, p_arr) if hs.signals is not None else {}
     return Trajectory(t_arr, x_arr, p_arr, phase_names, tuple(model.state_names), tuple(impacts),
                       st, message, int(done), int(nfev), signals)
@@ -340,15 +357,15 @@ def _run_packed(model, b, x0, x_phase, ph0, steps, tolv, limit):
 
     Returns ``(status, message, t_end, phase, steps_done, nfev, impacts, x_end)``.
     """
-    nf = b.nf
-    per = 6 + 2 * nf + 8
+    nf, nk = b.nf, b.nk
+    per = 6 + 2 * nk + 8
     cap = steps * b.spec.impacts_per_step + 1
-    if len(x_phase) != nf:
-        x = np.zeros(nf)
+    if len(x_phase) != nk:
+        x = np.zeros(nk)
         x[:len(x_phase)] = x_phase
     else:
         x = np.ascontiguousarray(x_phase, dtype=float)
-    out = np.empty(_HEAD + nf + cap * per)
+    out = np.empty(_HEAD + nk + cap * per)
     b.mod.run_packed(b.ptab, b.gtab, x, b.p, ph0, steps, tolv, 0, out)
     status, t_end, ph, done, k_imp, nfev, gi, code = out[:8].tolist()
     status, ph, done, k_imp, nfev, gi, code = (int(v) for v in (status, ph, done, k_imp, nfev, gi, code))
@@ -360,12 +377,13 @@ def _run_packed(model, b, x0, x_phase, ph0, steps, tolv, limit):
 
 def _packed_impacts(b, out, count):
     """The first ``count`` impacts of ``run_packed``'s output ``out``, as ``Impact``
-    objects holding views of ``out`` (the caller's own buffer: no copies needed)."""
-    nf = b.nf
-    per = 6 + 2 * nf + 8
+    objects holding views of ``out`` (the caller's own buffer: no copies needed),
+    cropped from the kernels' layout to the model's."""
+    nf, nk = b.nf, b.nk
+    per = 6 + 2 * nk + 8
     phase_names, guards = b.spec.phases, b.spec.guards
     impacts = []
-    o = _HEAD + nf
+    o = _HEAD + nk
     for _ in range(count):
         t, src, g, tgt, ends, step = out[o:o + 6].tolist()
         src = int(src)
@@ -373,8 +391,8 @@ def _packed_impacts(b, out, count):
         a = o + 6
         impacts.append(_frozen(Impact, t=t, kind=kind, source=phase_names[src],
                                target=phase_names[int(tgt)], state_minus=out[a:a + nf],
-                               state_plus=out[a + nf:a + 2 * nf],
-                               impulse=out[a + 2 * nf:a + 2 * nf + _impulse_dim(b, src, kind)],
+                               state_plus=out[a + nk:a + nk + nf],
+                               impulse=out[a + 2 * nk:a + 2 * nk + _impulse_dim(b, src, kind)],
                                step=int(step), ends_step=ends != 0))
         o += per
     return tuple(impacts)
@@ -421,8 +439,8 @@ def step_map_fast(model, x, *, tol=None, method="DOP853", controller=None, t0=0.
         b.validate(x, "x0")
     t0 = float(t0)
     xin = x if b.restrict is None else np.asarray(b.restrict(x), float)
-    if len(xin) != nf:
-        xz = np.zeros(nf)
+    if len(xin) != b.nk:
+        xz = np.zeros(b.nk)
         xz[:len(xin)] = xin
         xin = xz
     elif not xin.flags.c_contiguous:
@@ -507,7 +525,7 @@ def section_map_jacobian_fast(model, z, *, period=1, tol=None, controller=None):
     end_phase = hs.phases[tuple(hs.phases)[ph]]
     n0, n1 = phase0.dim, end_phase.dim
     Phi = bufs[-1][:n1, :n0]
-    x_end = end_phase.from_full(bufs[-2])
+    x_end = end_phase.from_full(bufs[-2][:b.nf])
     D_lift = _fd(lambda v: phase0.from_full(sec.lift(v)), z)
     D_red = _fd(lambda v: sec.reduce(end_phase.to_full(v)), x_end)
     return sec.reduce(end_phase.to_full(x_end)), D_red @ Phi @ D_lift
@@ -576,19 +594,20 @@ def iter_step_map_batch(model, states, *, params=None, steps=1, keep=1, tol=None
     hs = b.hs
     ph0 = tuple(hs.phases).index(hs.initial_phase)
     restrict = hs.phases[hs.initial_phase].from_full
+    nk = b.nk
     tolv = _tolv(tol, 0.0, model.max_step_time)
 
     def task(lo):
         hi = min(N, lo + chunk)
         m = hi - lo
-        X0 = np.zeros((m, n))
+        X0 = np.zeros((m, nk))
         for k in range(m):
             xp = restrict(X[lo + k])
             X0[k, :len(xp)] = xp
         P = np.ascontiguousarray(_param_rows(model, b.p, None if params is None else
                                              {c: np.broadcast_to(np.asarray(v, float), (N,))[lo:hi]
                                               for c, v in params.items()}, m))
-        out_x = np.empty((m, keep, n))
+        out_x = np.empty((m, keep, nk))
         out_t = np.empty((m, keep))
         st = np.empty(m, np.int64)
         done = np.empty(m, np.int64)
@@ -596,7 +615,8 @@ def iter_step_map_batch(model, states, *, params=None, steps=1, keep=1, tol=None
         # The kernel releases the GIL (nogil), so threads run chunks on all cores.
         b.mod.batch(b.ptab, b.gtab, X0, P, ph0, steps, tolv, keep, out_x, out_t, st, done,
                     nfev)
-        return lo, BatchResult(out_x, out_t, np.array(_STATUS, dtype=object)[st], done, nfev)
+        return lo, BatchResult(out_x[:, :, :n] if nk > n else out_x, out_t,
+                               np.array(_STATUS, dtype=object)[st], done, nfev)
 
     starts = range(0, N, chunk)
     own = executor is None and workers > 1
@@ -674,10 +694,10 @@ def warm_up(model, controller=None) -> float:
     tolv = _tolv(DEFAULT_TOLERANCES, 0.0, model.max_step_time)
     run_raw(b, xp, ph0, 1, tolv)
     run_raw(b, xp, ph0, 1, tolv, want=True)
-    X0 = np.zeros((1, b.nf))
+    X0 = np.zeros((1, b.nk))
     X0[0, :len(xp)] = xp
     b.mod.batch(b.ptab, b.gtab, X0, b.p[None, :].copy(), ph0, 1, tolv, 1,
-                np.empty((1, 1, b.nf)), np.empty((1, 1)), np.empty(1, np.int64),
+                np.empty((1, 1, b.nk)), np.empty((1, 1)), np.empty(1, np.int64),
                 np.empty(1, np.int64), np.empty(1, np.int64))
     b.mod.run_packed(b.ptab, b.gtab, X0[0], b.p, ph0, 1, tolv, 1, np.empty(b.out_size))
     return time.perf_counter() - t

@@ -81,7 +81,8 @@ for _leg in ("segmented", "lumped"):
         _KNEED_GUARDS, _KNEED_REASONS, (3, 2), 2, (("KW_", f"{_leg}_"),))
 
 
-#: The 7-link biped closed by a ``TwistingWalkingController`` (stateless law).  Guards in
+#: The 7-link biped closed by a ``TwistingWalkingController`` (any of the library's laws;
+#: the super-twisting law's states follow the 12 joint states).  Guards in
 #: the order of ``Biped7.hybrid_system`` with a controller; a model without contact
 #: checks (or without a friction limit) uses the first 6 (or 9).
 SPECS["Biped7"] = KernelSpec(

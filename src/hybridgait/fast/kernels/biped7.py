@@ -2,28 +2,34 @@
 ``control/walking.py``, ``control/outputs.py`` and ``control/laws.py``).
 
 A fragment of a composed kernel module (see ``hybridgait.fast._compose``).  One
-phase, ``single_support`` (12 states), closed by the walking controller: the
-outputs of eq. (16), the input-output linearization of eq. (17-18) computed on a
-controller model (which may differ from the plant), and a stateless auxiliary law.
-Everything the Python side knows of the model and the controller arrives in the
-parameter vector ``p`` (``fast._api._biped7_parameters`` writes it):
+phase, ``single_support``, closed by the walking controller: the outputs of eq.
+(16), the input-output linearization of eq. (17-18) computed on a controller model
+(which may differ from the plant), and an auxiliary law.  The phase state is the
+12 joint angles and rates, followed for the super-twisting law by its 6 integral
+states ``w`` (18 states; the binding's phase table says which, and every step starts
+with ``w = 0``, as ``Biped7.hybrid_system``).  Everything the Python side knows of the
+model and the controller arrives in the parameter vector ``p``
+(``fast._api._biped7_parameters`` writes it):
 
 ==========  ===============================================================
 ``p[0:16]``   plant parameters (``models._generated.biped7.PARAMETERS``)
 ``p[16:32]``  controller-model parameters (same order)
 ``p[32:36]``  outputs: step length ``s``, hip ratio ``mu``, foot height ``d``,
               target offset ``delta``
-``p[36:39]``  law: code (0 finite-time eq. 20, 1 twisting, 2 PD), exponent
-              ``alpha``, smoothing ``eps``
-``p[39:45]``  first gains (``k1``, ``r1`` or ``kp``), one per output
-``p[45:51]``  second gains (``k2``, ``r2`` or ``kd``)
-``p[51:54]``  impact (0 pinned, 1 floating), friction coefficient (``inf``:
+``p[36:39]``  law: code (0 finite-time eq. 20, 1 twisting, 2 PD, 3 super-twisting),
+              exponent ``alpha``, smoothing ``eps``
+``p[39:45]``  first gains (``k1``, ``r1``, ``kp`` or the super-twisting ``k1``), one
+              per output
+``p[45:51]``  second gains (``k2``, ``r2``, ``kd`` or the super-twisting ``k2``)
+``p[51:57]``  third gains (the super-twisting ``c``; unused by the others)
+``p[57:60]``  impact (0 pinned, 1 floating), friction coefficient (``inf``:
               no cone), check contact (0 or 1)
-``p[54]``     1 when the controller model is the plant: the right-hand side
-              then returns the commanded accelerations, as the reference's does
-              (``docs/biped7.md``), and computes torques only for the guards
-``p[55]``     number of phases: the force windows of the disturbances
-``p[56+8k:]`` phase ``k``: end of its window ``t_hi`` (``inf`` for the last),
+``p[60]``     1 when the controller model is the plant and the law is stateless:
+              the right-hand side then returns the commanded accelerations, as the
+              reference's does (``docs/biped7.md``), and computes torques only for
+              the guards
+``p[61]``     number of phases: the force windows of the disturbances
+``p[62+8k:]`` phase ``k``: end of its window ``t_hi`` (``inf`` for the last),
               number of active forces (0 to 2), then per force the point's index
               (``POINTS``), ``fx``, ``fy`` (N)
 ==========  ===============================================================
@@ -57,21 +63,25 @@ _FD_STEP = np.finfo(np.float64).eps ** (1.0 / 3.0)
 _SINGULAR = 1e-8
 _PENETRATION = 1e-3
 _ANKLE, _HIP, _HEEL, _TOE = 12, 6, 13, 14
+#: Offsets in ``p`` (the table above).
+_G1, _G2, _G3, _IMPACT, _FRICTION, _CHECK, _EXACT, _NPHASES, _PHASES = 39, 45, 51, 57, 58, 59, 60, 61, 62
+#: Law code of the super-twisting law, the one with internal states (``x[12:18]``).
+_SUPER = 3.0
 
 
 @_jit
 def b7_nbase(p):
     """Guards before the force window's: 6 without contact checks, 9 without friction limit."""
-    if p[53] == 0.0:
+    if p[_CHECK] == 0.0:
         return 6
-    return 9 if math.isinf(p[52]) else 11
+    return 9 if math.isinf(p[_FRICTION]) else 11
 
 
 @_jit
 def b7_external(ph, x, p, u, fsum):
     """Add ``sum_k J_k' F_k`` of phase ``ph``'s active forces to ``u`` (plant; as
     ``hybrid.forces.generalized_force``) and their sum to ``fsum``; False if none."""
-    base = 56 + 8 * ph
+    base = _PHASES + 8 * ph
     na = int(p[base + 1])
     fsum[0] = 0.0
     fsum[1] = 0.0
@@ -116,38 +126,61 @@ def b7_sign_slope(s, e):
 
 
 @_jit
-def b7_law(p, y, dy, v):
-    """``v = law(y, dy)`` componentwise (``control.laws``)."""
+def b7_law(p, x, y, dy, v, rate):
+    """``v = law(y, dy, w)`` componentwise (``control.laws``), and for the
+    super-twisting law the rates ``dw/dt`` of its states ``w = x[12:18]``."""
     code, a, e = p[36], p[37], p[38]
     for i in range(6):
-        g1, g2 = p[39 + i], p[45 + i]
+        g1, g2 = p[_G1 + i], p[_G2 + i]
         if code == 0.0:
             v[i] = -g1 * b7_smooth_power(dy[i], a, e) - g2 * b7_smooth_power(y[i], a / (2.0 - a), e)
         elif code == 1.0:
             v[i] = -g1 * b7_smooth_sign(y[i], e) - g2 * b7_smooth_sign(dy[i], e)
+        elif code == _SUPER:
+            c = p[_G3 + i]
+            sigma = dy[i] + c * y[i]
+            v[i] = -c * dy[i] - g1 * b7_smooth_power(sigma, 0.5, e) + x[12 + i]
+            rate[i] = -g2 * b7_smooth_sign(sigma, e)
         else:
             v[i] = -g1 * y[i] - g2 * dy[i]
 
 
 @_jit
-def b7_law_slopes(p, y, dy, sy, sdy):
-    """``dv_i/dy_i`` and ``dv_i/ddy_i`` (``LawDerivatives.v_y``, ``v_dy``); False if not finite."""
+def b7_law_slopes(p, y, dy, sy, sdy, ry, rdy):
+    """``dv_i/dy_i``, ``dv_i/ddy_i`` and, for the super-twisting law, the rate's
+    ``dr_i/dy_i``, ``dr_i/ddy_i`` (``LawDerivatives``; ``v_w = 1``, ``r_w = 0``);
+    False if not finite."""
     code, a, e = p[36], p[37], p[38]
     ok = True
     for i in range(6):
-        g1, g2 = p[39 + i], p[45 + i]
+        g1, g2 = p[_G1 + i], p[_G2 + i]
         if code == 0.0:
             sy[i] = -g2 * b7_power_slope(y[i], a / (2.0 - a), e)
             sdy[i] = -g1 * b7_power_slope(dy[i], a, e)
         elif code == 1.0:
             sy[i] = -g1 * b7_sign_slope(y[i], e)
             sdy[i] = -g2 * b7_sign_slope(dy[i], e)
+        elif code == _SUPER:
+            c = p[_G3 + i]
+            sigma = dy[i] + c * y[i]
+            ps = g1 * b7_power_slope(sigma, 0.5, e)
+            ss = g2 * b7_sign_slope(sigma, e)
+            sy[i] = -ps * c
+            sdy[i] = -c - ps
+            ry[i] = -ss * c
+            rdy[i] = -ss
         else:
             sy[i] = -g1
             sdy[i] = -g2
         if not (math.isfinite(sy[i]) and math.isfinite(sdy[i])):
             ok = False
     return ok
+
+
+@_inline
+def b7_law_states(p):
+    """Number of law states after the 12 joint states (6 for super-twisting, else 0)."""
+    return 6 if p[36] == _SUPER else 0
 
 
 @_jit
@@ -227,18 +260,19 @@ def b7_torques_of(x, p, rhs, tau):
 
 
 @_jit
-def b7_closed_loop(ph, x, p, tau, ddq, need_tau):
+def b7_closed_loop(ph, x, p, tau, ddq, need_tau, rate):
     """Accelerations (and, with ``need_tau``, model error or an active force, the joint
-    torques) of the closed loop at ``x`` in phase ``ph``; False where singular."""
+    torques) of the closed loop at ``x`` in phase ``ph``, and the law states' rates
+    (super-twisting); False where singular."""
     y = np.empty(6)
     dy = np.empty(6)
     v = np.empty(6)
     bias = np.empty(6)
     Jh = np.empty((6, 6))
     b7_outputs(x, p, y, dy, Jh, bias)
-    b7_law(p, y, dy, v)
+    b7_law(p, x, y, dy, v, rate)
     # The commanded accelerations are the plant's only for the exact model and no force.
-    exact = p[54] != 0.0 and p[56 + 8 * ph + 1] == 0.0
+    exact = p[_EXACT] != 0.0 and p[_PHASES + 8 * ph + 1] == 0.0
     return b7_respond(ph, x, p, v, Jh, bias, tau, ddq, need_tau, exact)
 
 
@@ -277,15 +311,20 @@ def b7_plant(ph, x, p, tau, ddq):
 def rhs(ph, t, x, p, out):
     tau = np.empty(6)
     ddq = np.empty(6)
-    ok = b7_closed_loop(ph, x, p, tau, ddq, False)
+    rate = np.empty(6)
+    ok = b7_closed_loop(ph, x, p, tau, ddq, False, rate)
     for j in range(6):
         out[j] = x[6 + j]
         out[6 + j] = ddq[j] if ok else np.nan
+    for j in range(b7_law_states(p)):
+        out[12 + j] = rate[j] if ok else np.nan
 
 
 @_jit
-def b7_linearized_field(ph, x, p, y0, dy0, v0, sy, sdy, out):
-    """The closed loop with the law replaced by its tangent at ``(y0, dy0)``."""
+def b7_linearized_field(ph, x, p, x0, y0, dy0, v0, r0, sl, out):
+    """The closed loop with the law replaced by its tangent at ``x0`` (outputs ``y0``,
+    ``dy0``, law ``v0`` and rates ``r0`` there; slopes ``sl`` rows ``v_y, v_dy, r_y,
+    r_dy``), as ``LawDerivatives.linearized``."""
     y = np.empty(6)
     dy = np.empty(6)
     v = np.empty(6)
@@ -294,50 +333,58 @@ def b7_linearized_field(ph, x, p, y0, dy0, v0, sy, sdy, out):
     tau = np.empty(6)
     ddq = np.empty(6)
     b7_outputs(x, p, y, dy, Jh, bias)
+    nw = b7_law_states(p)
     for i in range(6):
-        v[i] = v0[i] + sy[i] * (y[i] - y0[i]) + sdy[i] * (dy[i] - dy0[i])
+        v[i] = v0[i] + sl[0, i] * (y[i] - y0[i]) + sl[1, i] * (dy[i] - dy0[i])
+        if nw:
+            v[i] = v[i] + (x[12 + i] - x0[12 + i])  # v_w = 1
     # Through the plant's forward dynamics, as the reference's Jacobian.
     ok = b7_respond(ph, x, p, v, Jh, bias, tau, ddq, True, False)
     for j in range(6):
         out[j] = x[6 + j]
         out[6 + j] = ddq[j] if ok else np.nan
+    for i in range(nw):  # r_w = 0
+        r = r0[i] + sl[2, i] * (y[i] - y0[i]) + sl[3, i] * (dy[i] - dy0[i])
+        out[12 + i] = r if ok else np.nan
 
 
 @_jit
 def jac(ph, t, x, p, out):
-    """``df/dx`` (row-major 12 x 12): a central difference (step ``eps^(1/3) max(1, |x_j|)``)
-    of the vector field with the law linearized at ``x``, as ``Biped7.hybrid_system``'s
-    Jacobian; of the full field where the law's slope is not finite."""
+    """``df/dx`` (row-major ``n x n``, ``n = 12`` plus the law states): a central
+    difference (step ``eps^(1/3) max(1, |x_j|)``) of the vector field with the law
+    linearized at ``x``, as ``Biped7.hybrid_system``'s Jacobian; of the full field
+    where the law's slope is not finite."""
+    n = 12 + b7_law_states(p)
     y0 = np.empty(6)
     dy0 = np.empty(6)
     v0 = np.empty(6)
-    sy = np.empty(6)
-    sdy = np.empty(6)
+    r0 = np.zeros(6)
+    sl = np.zeros((4, 6))
     bias = np.empty(6)
     Jh = np.empty((6, 6))
     b7_outputs(x, p, y0, dy0, Jh, bias)
-    b7_law(p, y0, dy0, v0)
-    lin = b7_law_slopes(p, y0, dy0, sy, sdy)
-    xw = np.empty(12)
-    fp = np.empty(12)
-    fm = np.empty(12)
-    for j in range(12):
+    b7_law(p, x, y0, dy0, v0, r0)
+    lin = b7_law_slopes(p, y0, dy0, sl[0], sl[1], sl[2], sl[3])
+    xw = np.empty(n)
+    fp = np.empty(n)
+    fm = np.empty(n)
+    for j in range(n):
         xw[j] = x[j]
-    for j in range(12):
+    for j in range(n):
         h = _FD_STEP * max(1.0, abs(x[j]))
         xw[j] = x[j] + h
         if lin:
-            b7_linearized_field(ph, xw, p, y0, dy0, v0, sy, sdy, fp)
+            b7_linearized_field(ph, xw, p, x, y0, dy0, v0, r0, sl, fp)
         else:
             rhs(ph, t, xw, p, fp)
         xw[j] = x[j] - h
         if lin:
-            b7_linearized_field(ph, xw, p, y0, dy0, v0, sy, sdy, fm)
+            b7_linearized_field(ph, xw, p, x, y0, dy0, v0, r0, sl, fm)
         else:
             rhs(ph, t, xw, p, fm)
         xw[j] = x[j]
-        for r in range(12):
-            out[12 * r + j] = (fp[r] - fm[r]) / (2.0 * h)
+        for r in range(n):
+            out[n * r + j] = (fp[r] - fm[r]) / (2.0 * h)
 
 
 @_jit
@@ -371,12 +418,12 @@ def b7_margins(ph, x, p, tau, ddq, out):
         ry += mom[6 + c] * ddq[c]
     total = pp[7] + pp[8] + pp[9] + pp[10] + pp[11] + pp[12] + pp[13]
     ry += total * pp[15]
-    base = 56 + 8 * ph
+    base = _PHASES + 8 * ph
     for k in range(int(p[base + 1])):
         rx -= p[base + 3 + 3 * k]
         ry -= p[base + 4 + 3 * k]
     t1 = tau[0]
-    mu = p[52]
+    mu = p[_FRICTION]
     out[0] = ry
     out[1] = pp[0] * ry - t1
     out[2] = pp[0] * ry + t1
@@ -392,7 +439,8 @@ def b7_margins(ph, x, p, tau, ddq, out):
 def b7_contact(ph, x, p, out):
     tau = np.empty(6)
     ddq = np.empty(6)
-    if not b7_closed_loop(ph, x, p, tau, ddq, True):
+    rate = np.empty(6)
+    if not b7_closed_loop(ph, x, p, tau, ddq, True, rate):
         for k in range(5):
             out[k] = np.nan
         return
@@ -409,12 +457,12 @@ def guards(ph, t, x, p, out):
     out[3] = pts[2 * _TOE + 1] + _PENETRATION
     out[4] = pts[2 * _HIP + 1] - (p[1] + p[2])
     out[5] = b7_decoupling(x, p)
-    if p[53] != 0.0:
+    if p[_CHECK] != 0.0:
         m = np.empty(5)
         b7_contact(ph, x, p, m)
         for k in range(5):
             out[6 + k] = m[k]
-    t_hi = p[56 + 8 * ph]
+    t_hi = p[_PHASES + 8 * ph]
     if not math.isinf(t_hi):
         out[b7_nbase(p)] = t - t_hi
 
@@ -434,7 +482,7 @@ def guard(ph, i, t, x, p):
     if i == 5:
         return b7_decoupling(x, p)
     if i == b7_nbase(p):
-        return t - p[56 + 8 * ph]
+        return t - p[_PHASES + 8 * ph]
     m = np.empty(5)
     b7_contact(ph, x, p, m)
     return m[i - 6]
@@ -456,7 +504,8 @@ def armed(ph, i, t, x, p):
 
 @_inline
 def embed(ph, x, out):
-    for j in range(12):
+    # The run's layout is the phase's (with the law states): the binding crops it.
+    for j in range(out.shape[0]):
         out[j] = x[j]
 
 
@@ -465,8 +514,9 @@ def reset(ph, i, t, x, p, x_plus, impulse):
     """``Biped7.heel_strike`` then the contact check at the start of the next step (codes
     1-5); at a force window's end the identity and the contact check with the next
     window's forces (code 5)."""
+    nw = b7_law_states(p)
     if i != 0:
-        for j in range(12):
+        for j in range(12 + nw):
             x_plus[j] = x[j]
         for k in range(6):
             impulse[k] = 0.0
@@ -491,7 +541,7 @@ def reset(ph, i, t, x, p, x_plus, impulse):
     if plastic_impact(flat, 9, 3, dqe, free) == 0.0:
         return b7_singular_impact(x_plus, impulse)
     new = np.empty(3)
-    if p[51] == 0.0:
+    if p[_IMPACT] == 0.0:
         B = np.empty(36)
         J = np.empty(180)
         copy_tuple(b7_mass_t(x, pp), B)
@@ -538,6 +588,8 @@ def reset(ph, i, t, x, p, x_plus, impulse):
             x_plus[6 + j] = free[5 - j]
         x_plus[5] = 0.0
         x_plus[11] = free[0]
+    for j in range(nw):  # every step starts with the law states at 0
+        x_plus[12 + j] = 0.0
     lift_heel = free[8] - l0 * free[0]
     lift_toe = free[8] + l0 * free[0]
     if new[1] <= 0.0:
@@ -554,7 +606,7 @@ def reset(ph, i, t, x, p, x_plus, impulse):
 @_jit
 def b7_singular_impact(x_plus, impulse):
     """Code 6, ``Biped7.heel_strike``'s singular impact matrix: NaN state and impulse."""
-    for j in range(12):
+    for j in range(x_plus.shape[0]):
         x_plus[j] = np.nan
     for k in range(6):
         impulse[k] = np.nan
@@ -564,7 +616,7 @@ def b7_singular_impact(x_plus, impulse):
 @_jit
 def b7_contact_code(ph, x, p):
     """5 if the contact is invalid at ``x`` in phase ``ph`` (with contact checks), else 0."""
-    if p[53] != 0.0:
+    if p[_CHECK] != 0.0:
         m = np.empty(5)
         b7_contact(ph, x, p, m)
         for k in range(5):
