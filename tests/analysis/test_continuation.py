@@ -88,3 +88,23 @@ def test_period_doubling_cascade_is_feigenbaum_like(simplest, simplest_cycle):
     assert np.all(np.diff(values) > 0)
     # Feigenbaum's delta = 4.669...; the first ratios of a cascade approach it.
     assert 4.0 < ratios[-1] < 5.5
+
+
+@pytest.mark.parametrize("backend", ["scipy", "fast"])
+def test_section_follows_the_parameter_rimless_wheel(backend):
+    """The rimless wheel's section lifts to the stance angle ``th = alpha``: continued
+    to smaller spoke angles, each branch point must be lifted with the section at its
+    own ``alpha`` (the start one's would put the spoke beyond ``alpha``, outside the
+    state domain).  Reference: the closed-form fixed point of the rimless wheel
+    (``fixed_point_rate``, McGeer 1990)."""
+    if backend == "fast":
+        pytest.importorskip("numba")
+    wheel = hg.RimlessWheel()
+    start = hg.find_limit_cycle(wheel, wheel.default_guess(), backend=backend)
+    br = continue_cycles(wheel, "alpha", start=start, stop=0.36, step=0.01, detect=False,
+                         backend=backend)
+    assert br.success and br.values[-1] == 0.36 and len(br.values) >= 4
+    for value, c in zip(br.values, br.cycles):
+        w = wheel.with_params(alpha=value)
+        assert c.state[0] == pytest.approx(value, abs=1e-12)
+        assert c.state[1] == pytest.approx(w.fixed_point_rate(), abs=1e-8)

@@ -1,5 +1,7 @@
-"""``continue_cycles`` on the 7-link biped's closed loop, in a gait parameter of the
-controller (``controller=``, ``TwistingWalkingController.with_outputs``)."""
+"""``continue_cycles`` on the 7-link biped's closed loop (``controller=``): in a gait
+parameter of the controller (``TwistingWalkingController.with_outputs``) and in a
+parameter of the plant (``with_plant``: an exact-model controller follows the plant, a
+controller with its own model keeps it)."""
 import numpy as np
 import pytest
 
@@ -47,8 +49,8 @@ def test_branch_in_the_step_length(closed_loop):
 
 def test_closed_loop_parameters_are_checked(closed_loop):
     robot, ctrl, cycle = closed_loop
-    with pytest.raises(ValueError, match="gait parameters"):
-        continue_cycles(robot, "m3", start=cycle, stop=21.0, controller=ctrl, backend="fast")
+    with pytest.raises(ValueError, match="gait parameters .*step_length.* or a parameter of the plant .*m3"):
+        continue_cycles(robot, "gains", start=cycle, stop=21.0, controller=ctrl, backend="fast")
     with pytest.raises(ValueError, match="setter"):
         continue_cycles(robot, "step_length", start=cycle, stop=0.16, controller=ctrl,
                         setter=lambda m, v: m, backend="fast")
@@ -59,3 +61,81 @@ def test_closed_loop_parameters_are_checked(closed_loop):
     c2 = ctrl.with_outputs(hip_ratio=0.65)
     assert c2.outputs.hip_ratio == 0.65 and ctrl.outputs.hip_ratio == 0.7
     assert c2.law is ctrl.law and c2.model is ctrl.model
+
+
+def _residual(model, controller, x):
+    """``|P(x) - x|`` of the closed loop's step map (full state)."""
+    r = hg.step_map(model, x, controller=controller, tol=TOL, backend="fast")
+    assert r.success, r.message
+    return float(np.max(np.abs(r.state - x)))
+
+
+def test_branch_in_a_plant_mass_follows_the_plant_with_an_exact_model(closed_loop):
+    """The default controller (no ``controller_model``) stays exact as the torso mass
+    changes: each point is a cycle of a controller built from scratch for that plant,
+    and not one of the controller that kept the start model (which would be a model
+    error growing along the branch)."""
+    robot, ctrl, cycle = closed_loop
+    br = continue_cycles(robot, "m3", start=cycle, stop=21.0, step=0.5, controller=ctrl, tol=TOL,
+                         backend="fast", detect=False)
+    assert br.success and br.values[-1] == 21.0 and len(br.values) >= 3
+    for value, c in zip(br.values, br.cycles):
+        plant = hg.Biped7(m3=value)
+        assert c.success and _residual(plant, TwistingWalkingController(plant), c.state) < 1e-8
+    plant = hg.Biped7(m3=21.0)
+    kept = TwistingWalkingController(plant, controller_model=robot)
+    assert _residual(plant, kept, br.cycles[-1].state) > 1e-4
+
+
+def test_branch_in_a_plant_mass_keeps_a_deliberate_model_error(closed_loop):
+    """A controller built with its own ``controller_model`` keeps it along the branch
+    (the model error of the paper's section 4 grows with the plant's torso mass)."""
+    robot = closed_loop[0]
+    wrong = hg.Biped7(m1=10.1, m3=20.4)
+    ctrl = TwistingWalkingController(robot, controller_model=wrong)
+    x = ctrl.start_state()
+    for _ in range(4):
+        x = hg.step_map(robot, x, controller=ctrl, tol=TOL, backend="fast").state
+    start = hg.find_limit_cycle(robot, x, controller=ctrl, tol=TOL, backend="fast")
+    br = continue_cycles(robot, "m3", start=start, stop=21.0, step=0.5, controller=ctrl, tol=TOL,
+                         backend="fast", detect=False)
+    assert br.success
+    plant = hg.Biped7(m3=21.0)
+    end = br.cycles[-1]
+    assert _residual(plant, TwistingWalkingController(plant, controller_model=wrong), end.state) < 1e-8
+    assert _residual(plant, TwistingWalkingController(plant), end.state) > 1e-4
+    # The model error moves the gait (with the exact model the step time stays put).
+    assert abs(end.step_time - start.step_time) > 1e-3
+
+
+def test_branch_in_the_shank_length_on_both_legs_with_a_setter(closed_loop):
+    """Leg lengths enter the section (the swing shank angle of the lift) and, since the
+    legs swap roles at every touchdown, must change on both legs (``l1`` and ``l5``,
+    with a ``setter``): each point's cycle is a full-state fixed point of its plant."""
+    robot, ctrl, cycle = closed_loop
+
+    def shanks(model, values):
+        return model.with_params(l1=values["l1"], l5=values["l1"])
+
+    br = continue_cycles(robot, "l1", start=cycle, stop=0.26, step=0.005, controller=ctrl, tol=TOL,
+                         backend="fast", detect=False, setter=shanks)
+    assert br.success and br.values[-1] == 0.26
+    for value, c in zip(br.values, br.cycles):
+        plant = hg.Biped7(l1=value, l5=value)
+        assert _residual(plant, TwistingWalkingController(plant), c.state) < 1e-8
+
+
+def test_with_plant(closed_loop):
+    robot, ctrl, _ = closed_loop
+    plant = hg.Biped7(m3=21.0)
+    follow = ctrl.with_plant(plant)
+    assert follow.model is plant and follow.controller_model is plant
+    assert follow.law is ctrl.law and follow.outputs == ctrl.outputs
+    wrong = hg.Biped7(m1=10.1)
+    keep = TwistingWalkingController(robot, controller_model=wrong).with_plant(plant)
+    assert keep.model is plant and keep.controller_model is wrong
+    assert ctrl.with_plant(plant, controller_model=wrong).controller_model is wrong
+    with pytest.raises(ValueError, match="plant must be a Biped7"):
+        ctrl.with_plant(hg.CompassGait())
+    with pytest.raises(ValueError, match="controller_model must be a Biped7"):
+        ctrl.with_plant(plant, controller_model="exact")

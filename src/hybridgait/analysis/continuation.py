@@ -74,18 +74,24 @@ def check_param(model, param, setter=None):
     return float(getattr(model, param))
 
 
-def _check_gait_param(controller, param, setter):
-    """The value of the closed loop's gait parameter ``param`` (ValueError otherwise)."""
+def _closed_loop_param(model, controller, param, setter):
+    """``(kind, value)`` of the closed loop's parameter ``param``: ``"gait"`` for a gait
+    parameter of the controller (``OUTPUT_PARAMETERS``), ``"model"`` for a parameter of
+    the plant (the controller follows it, ``with_plant``); ValueError otherwise."""
     allowed = getattr(controller, "OUTPUT_PARAMETERS", None)
-    if allowed is None:
+    if allowed is None or not hasattr(controller, "with_plant"):
         raise ValueError(f"controller must be a TwistingWalkingController, got {type(controller).__name__}")
-    if setter is not None:
-        raise ValueError("setter applies to model parameters; with a controller, param is a gait "
-                         "parameter of the controller and no setter is used")
-    if param not in allowed:
-        raise ValueError(f"with a controller, param must be one of {list(allowed)} (its gait "
-                         f"parameters), got {param!r}")
-    return float(getattr(controller.outputs, param))
+    if param in allowed:
+        if setter is not None:
+            raise ValueError(f"setter applies to model parameters; {param!r} is a gait parameter "
+                             "of the controller, changed without a setter")
+        return "gait", float(getattr(controller.outputs, param))
+    try:
+        return "model", check_param(model, param, setter)
+    except ValueError:
+        names = [f.name for f in dataclasses.fields(model)] if dataclasses.is_dataclass(model) else []
+        raise ValueError(f"with a controller, param must be one of its gait parameters {list(allowed)} "
+                         f"or a parameter of the plant {names}, got {param!r}") from None
 
 
 @dataclass(frozen=True)
@@ -228,35 +234,51 @@ class _Problem:
     """``F(z, p)`` and its derivatives for one model, parameter and period.
 
     With a ``controller`` (the 7-link biped's closed loop) ``param`` is one of its gait
-    parameters (``TwistingWalkingController.OUTPUT_PARAMETERS``) and the model is fixed.
+    parameters (``TwistingWalkingController.OUTPUT_PARAMETERS``; the model is fixed) or
+    a parameter of the plant (the controller closes the loop of the plant at ``p``).
     """
 
     def __init__(self, model, param, period, tol, method, setter=None, backend="scipy",
                  controller=None):
         self.model, self.param, self.period, self.tol, self.method = model, param, period, tol, method
         self.setter, self.backend, self.controller = setter, backend, controller
-        self.sec = (model.hybrid.section if controller is None
-                    else model.hybrid_system(controller=controller).section)
-        self.d = self.sec.dim
-        self._controllers = {}
+        # With a controller: a gait parameter of it, or a parameter of the plant.
+        self.kind = "model" if controller is None else _closed_loop_param(model, controller, param, setter)[0]
+        self.d = self.section_at(None).dim
+        self._at = {}
+
+    def _cached(self, key, make):
+        # The same objects for the same value, so that compiled bindings are reused.
+        e = self._at.get(key)
+        if e is None:
+            if len(self._at) >= 64:
+                self._at.clear()
+            e = self._at[key] = make()
+        return e
 
     def at(self, p):
         """The model at parameter value ``p``."""
-        if self.controller is not None:
+        if self.kind == "gait":
             return self.model
-        return set_params(self.model, {self.param: p}, self.setter)
+        return self._cached(("model", float(p)), lambda: set_params(self.model, {self.param: p}, self.setter))
 
     def controller_at(self, p):
-        """The controller at parameter value ``p`` (None for open-loop models); the
-        same object for the same value, so that compiled bindings are reused."""
+        """The controller at parameter value ``p`` (None for open-loop models): the
+        controller with the gait parameter changed, or closing the loop of the plant at
+        ``p`` (``TwistingWalkingController.with_plant``)."""
         if self.controller is None:
             return None
-        c = self._controllers.get(float(p))
-        if c is None:
-            if len(self._controllers) >= 32:
-                self._controllers.clear()
-            c = self._controllers[float(p)] = self.controller.with_outputs(**{self.param: p})
-        return c
+        if self.kind == "gait":
+            return self._cached(("controller", float(p)),
+                                lambda: self.controller.with_outputs(**{self.param: p}))
+        return self._cached(("controller", float(p)), lambda: self.controller.with_plant(self.at(p)))
+
+    def section_at(self, p):
+        """The Poincare section of the system at ``p`` (``None``: the start model's).
+        It can depend on the parameter (the biped's lift on its link lengths, the
+        rimless wheel's on its spoke angle)."""
+        m, c = (self.model, self.controller) if p is None else (self.at(p), self.controller_at(p))
+        return m.hybrid.section if c is None else m.hybrid_system(controller=c).section
 
     def residual(self, z, p):
         fz, _ = section_map(self.at(p), z, period=self.period, tol=self.tol, method=self.method,
@@ -273,7 +295,7 @@ class _Problem:
 
             try:
                 # The reference path validates the lifted state (model.validate_state) too.
-                check_state(m, self.sec.lift(np.asarray(z, float)))
+                check_state(m, self.section_at(p).lift(np.asarray(z, float)))
                 return section_map_jacobian_fast(m, z, period=self.period, tol=self.tol,
                                                  controller=controller)
             except ValueError:  # an iterate outside the model's state domain
@@ -327,7 +349,7 @@ class _Problem:
 
     def cycle(self, u):
         """The :class:`LimitCycle` at ``u`` (Newton at fixed p polishes it)."""
-        return self.solve(u[-1], self.sec.lift(u[:-1]))
+        return self.solve(u[-1], self.section_at(u[-1]).lift(u[:-1]))
 
     def solve(self, p, guess):
         """:func:`find_limit_cycle` at parameter value ``p`` from the full-layout ``guess``."""
@@ -401,10 +423,12 @@ def continue_cycles(model, param, *, start, stop, method="pseudo-arclength", ste
         polish of :func:`find_limit_cycle` on the compiled backend (DOP853 only);
         the branch agrees with the reference one to within the integration tolerance.
     controller : TwistingWalkingController, optional
-        Close the 7-link biped's loop with it; ``param`` is then one of its gait
-        parameters (``step_length``, ``hip_ratio``, ``foot_height``,
-        ``target_offset``), changed by ``controller.with_outputs``, and ``start`` a
-        cycle of the closed loop.
+        Close the 7-link biped's loop with it (``start`` a cycle of the closed loop).
+        ``param`` is then one of its gait parameters (``step_length``, ``hip_ratio``,
+        ``foot_height``, ``target_offset``), changed by ``controller.with_outputs``, or
+        a parameter of the plant (``m3``, ``l1``, ...; with ``setter`` if given),
+        closed by ``controller.with_plant``: an exact-model controller follows the
+        plant, a controller with its own ``controller_model`` keeps it.
 
     Returns
     -------
@@ -414,7 +438,7 @@ def continue_cycles(model, param, *, start, stop, method="pseudo-arclength", ste
     if controller is None:
         p0 = check_param(model, param, setter)
     else:
-        p0 = _check_gait_param(controller, param, setter)
+        p0 = _closed_loop_param(model, controller, param, setter)[1]
     if backend not in ("scipy", "fast"):
         raise ValueError(f"backend must be 'scipy' or 'fast', got {backend!r}")
     if backend == "fast":
@@ -439,7 +463,7 @@ def continue_cycles(model, param, *, start, stop, method="pseudo-arclength", ste
     min_step = step / 1000 if min_step is None else float(min_step)
     max_step = 4 * step if max_step is None else float(max_step)
     prob = _Problem(model, param, start.period, tol, integrator, setter, backend, controller)
-    u = np.r_[prob.sec.reduce(start.state), p0]
+    u = np.r_[prob.section_at(p0).reduce(start.state), p0]
     ext = prob.extended(u)
     if ext is None:
         return Branch(param, start.period, np.array([p0]), (start,), (), False, "failed_start",
@@ -458,9 +482,9 @@ def continue_cycles(model, param, *, start, stop, method="pseudo-arclength", ste
             # Secant predictor in z once two points exist.
             z_pred = u[:-1] if len(us) < 2 else u[:-1] + (us[-1][:-1] - us[-2][:-1]) * (
                 (p_new - u[-1]) / (us[-1][-1] - us[-2][-1]))
-            c = prob.solve(p_new, prob.sec.lift(z_pred))
+            c = prob.solve(p_new, prob.section_at(p_new).lift(z_pred))
             ok = c.success and c.period == prob.period
-            new = (np.r_[prob.sec.reduce(c.state), p_new], c.jacobian, c) if ok else None
+            new = (np.r_[prob.section_at(p_new).reduce(c.state), p_new], c.jacobian, c) if ok else None
             iters = c.iterations if ok else 99
         else:
             r = prob.correct(u + ds * t, t)
@@ -485,9 +509,9 @@ def continue_cycles(model, param, *, start, stop, method="pseudo-arclength", ste
             # Land exactly on stop: a natural corrector at p = stop from the secant.
             frac = (stop - u[-1]) / (u_new[-1] - u[-1])
             z_pred = u[:-1] + frac * (u_new[:-1] - u[:-1])
-            c = prob.solve(stop, prob.sec.lift(z_pred))
+            c = prob.solve(stop, prob.section_at(stop).lift(z_pred))
             if c.success:
-                u_new, J_new = np.r_[prob.sec.reduce(c.state), stop], c.jacobian
+                u_new, J_new = np.r_[prob.section_at(stop).reduce(c.state), stop], c.jacobian
             else:
                 c = None
         if c is None:
@@ -549,7 +573,7 @@ def _locate(prob, kind, i, ua, ub, fa, fb, locate_tol, method):
         pred = ua + s * e
         if method == "natural":
             c = prob.cycle(pred)
-            out = (np.r_[prob.sec.reduce(c.state), pred[-1]], c) if c.success else (None, None)
+            out = (np.r_[prob.section_at(pred[-1]).reduce(c.state), pred[-1]], c) if c.success else (None, None)
         else:
             r = prob.correct(pred, e)
             out = (r[0], None) if r is not None else (None, None)

@@ -169,6 +169,27 @@ class TwistingWalkingController:
         new._scalar_loop = new.scalar_closed_loop()
         return new
 
+    def with_plant(self, plant, *, controller_model=None) -> "TwistingWalkingController":
+        """A copy of this controller closing the loop of another plant (a ``Biped7``).
+
+        ``controller_model``: the model the linearization is computed on.  By default it
+        *follows the plant* when this controller's model is its own plant (built without
+        ``controller_model``, or with the plant itself: the exact-model controller stays
+        exact), and is *kept* otherwise (a deliberate model error stays the same model).
+        Outputs and law are shared.  Used by :func:`hybridgait.analysis.continue_cycles`
+        to follow the closed loop's gait in a parameter of the plant.
+        """
+        if not isinstance(plant, Biped7):
+            raise ValueError(f"plant must be a Biped7, got {type(plant).__name__}")
+        if controller_model is None:
+            controller_model = plant if self.controller_model is self.model else self.controller_model
+        elif not isinstance(controller_model, Biped7):
+            raise ValueError(f"controller_model must be a Biped7, got {type(controller_model).__name__}")
+        new = copy.copy(self)
+        new.model, new.controller_model = plant, controller_model
+        new._scalar_loop = new.scalar_closed_loop()
+        return new
+
     def scalar_closed_loop(self, plant=None):
         """The closed loop in Python floats for scalar right-hand sides, or None.
 
