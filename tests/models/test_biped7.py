@@ -261,3 +261,20 @@ def test_start_states_below_the_ground_are_rejected():
     bad[0] = bad[1] = 2.0  # support leg folded below the ankle: hip under the ground
     with pytest.raises(ValueError, match="hip must be above the ground|below the ground"):
         robot.validate_state(bad)
+
+
+@pytest.mark.parametrize("support, swing", hg.Biped7.LEG_PAIRS)
+def test_a_walking_plant_needs_equal_legs(support, swing):
+    """The legs swap roles at every touchdown: a plant with unequal legs is refused
+    early, naming the pair; as a controller model it is a model error, allowed."""
+    from hybridgait.control import TwistingWalkingController
+
+    odd = ROBOT.with_params(**{swing: 1.1 * getattr(ROBOT, swing)})
+    with pytest.raises(ValueError, match=f"{swing} must equal {support}"):
+        odd.hybrid_system()
+    x = TwistingWalkingController(ROBOT).start_state()
+    with pytest.raises(ValueError, match=f"{swing} must equal {support}"):
+        hg.simulate(odd, x, steps=1)
+    # As the controller's model the plant walks (the run integrates: no ValueError).
+    ctrl = TwistingWalkingController(ROBOT, controller_model=odd)
+    assert hg.step_map(ROBOT, x, controller=ctrl, tol=hg.Tolerances(rtol=1e-6, atol=1e-8)).nfev > 0

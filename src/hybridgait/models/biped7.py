@@ -487,6 +487,29 @@ class Biped7(Walker):
         return Section(("q1", "q2", "q3", "q4") + STATE[6:], reduce, lift)
 
     # -- hybrid system -----------------------------------------------------------------
+    #: Parameters of the two legs, by role: (support, swing) pairs that must be equal in
+    #: a walking plant (:meth:`check_equal_legs`).
+    LEG_PAIRS = (("l0", "l6"), ("l1", "l5"), ("l2", "l4"), ("m0", "m6"), ("m1", "m5"), ("m2", "m4"))
+
+    def check_equal_legs(self):
+        """Raise ``ValueError`` unless both legs have the same lengths and masses.
+
+        The parameters are by role (support shank ``l1, m1``, swing shank ``l5, m5``, ...)
+        and the legs swap roles at every touchdown (the relabelling of
+        :meth:`heel_strike`): with unequal legs the relabelled state puts the other leg's
+        lengths and masses on each segment, so the new swing foot does not start on the
+        ground and momentum is not that of the robot.  A walking plant (every hybrid
+        system of this model) needs equal legs; a ``controller_model`` may differ (a
+        model error, as in the paper's section 4).
+        """
+        for a, b in self.LEG_PAIRS:
+            if getattr(self, a) != getattr(self, b):
+                raise ValueError(
+                    f"Biped7 walks with its legs swapping roles at every touchdown, so {b} must "
+                    f"equal {a} (got {a}={getattr(self, a)!r}, {b}={getattr(self, b)!r}); change "
+                    f"both legs together (with_params({a}=v, {b}=v)).  Unequal legs are allowed "
+                    "for a controller_model only.")
+
     def _build_hybrid(self):
         return self.hybrid_system(controller=None, disturbances=(), _passive=True)
 
@@ -501,6 +524,7 @@ class Biped7(Walker):
         every window edge (identity transitions that do not end a step) so the
         integrator never steps across a discontinuity of the force.
         """
+        self.check_equal_legs()
         if not _passive and controller is None and not disturbances:
             return self.hybrid
         for f in disturbances:
