@@ -6,4 +6,4 @@ from .jacobian import StepJacobian, fd_jacobian, section_map_jacobian, step_jaco
 from .limit_cycle import LimitCycle, find_limit_cycle, section_jacobian, section_map  # noqa: F401
 from .step_map import StepResult, step_map  # noqa: F401
 from .setters import KneedPhysical  # noqa: F401
-from .sweep import default_executor, sweep  # noqa: F401
+from .sweep import closed_loop_guess, default_executor, sweep  # noqa: F401

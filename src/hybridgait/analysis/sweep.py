@@ -11,6 +11,13 @@ on which worker ran it or how many there are, so every executor gives identical
 tables.  With ``continuation=False`` every point is its own task, started from
 ``model.default_guess()``.
 
+With a ``controller`` (the 7-link biped's closed loop) a swept name is a gait parameter
+of the controller or a parameter of the plant, as in
+:func:`~hybridgait.analysis.continue_cycles`: the controller at a grid point is
+``controller.with_plant(plant).with_outputs(...)`` (an exact-model controller follows
+the plant, one with its own model keeps it), and a point without a neighbour's cycle
+starts from :func:`closed_loop_guess`.
+
 Every grid point gets a row, failures included (``exists=False`` and the reason in
 ``message``).  With ``results_file`` the rows of each finished line are appended as
 JSON lines; a restarted sweep reads them and runs only the lines still missing.
@@ -25,10 +32,37 @@ from pathlib import Path
 import numpy as np
 
 from ..hybrid.tolerances import DEFAULT_TOLERANCES
-from .continuation import check_param, set_params
+from .continuation import _closed_loop_param, check_param, set_params
 from .limit_cycle import find_limit_cycle
+from .step_map import step_map
 
-__all__ = ["sweep", "default_executor"]
+__all__ = ["sweep", "default_executor", "closed_loop_guess"]
+
+#: Step maps from the controller's rest pose before Newton (:func:`closed_loop_guess`).
+CLOSED_LOOP_WARM_STEPS = 3
+
+
+def closed_loop_guess(model, controller, *, tol=None, backend="scipy", steps=CLOSED_LOOP_WARM_STEPS):
+    """A start-of-step state near the closed loop's gait: ``steps`` step maps from the
+    controller's rest pose (``controller.start_state()``), the way the biped's examples
+    seed Newton (the loop is strongly contracting, so a few steps land near the cycle).
+    Returns the last state reached (the rest pose if the first step fails)."""
+    x = controller.start_state()
+    for _ in range(steps):
+        r = step_map(model, x, controller=controller, tol=tol, backend=backend)
+        if not r.success:
+            break
+        x = r.state
+    return x
+
+
+def _closed_loop_at(model, controller, names, kinds, vals, setter):
+    """``(plant, controller)`` at one grid point of a closed-loop sweep."""
+    plant = {n: v for n, k, v in zip(names, kinds, vals) if k == "model"}
+    gait = {n: float(v) for n, k, v in zip(names, kinds, vals) if k == "gait"}
+    m = set_params(model, plant, setter) if plant else model
+    c = controller.with_plant(m) if plant else controller
+    return m, (c.with_outputs(**gait) if gait else c)
 
 
 def default_executor(max_workers=None):
@@ -48,7 +82,9 @@ def _row(model, names, values, cycle, names_state, d):
                status="stable" if ok and cycle.stable else ("unstable" if ok else "no_cycle"),
                message="" if cycle is None else cycle.message)
     for k in ("step_time", "step_length", "speed", "spectral_radius"):
-        row[k] = float(getattr(cycle, k)) if ok else float("nan")
+        # A measure named like a swept parameter (the closed loop's commanded
+        # ``step_length``) gets a suffix: the parameter columns stay the grid's values.
+        row[f"{k}_cycle" if k in names else k] = float(getattr(cycle, k)) if ok else float("nan")
     for i, n in enumerate(names_state):
         row[n] = float(cycle.state[i]) if ok else float("nan")
     for i in range(d):
@@ -57,22 +93,32 @@ def _row(model, names, values, cycle, names_state, d):
     return row
 
 
-def _run_line(model, names, points, seed, period, tol, setter=None, backend="scipy"):
+def _run_line(model, names, points, seed, period, tol, setter=None, backend="scipy", controller=None,
+              kinds=None):
     """Rows of one line: ``points`` a list of parameter tuples, walked in order."""
     rows, guess = [], seed
     names_state = tuple(model.state_names)
-    sec = model.hybrid.section
+    sec = model.hybrid.section if controller is None else model.hybrid_system(controller=controller).section
     d = sec.dim
     last = None
     for vals in points:
         try:
-            m = set_params(model, dict(zip(names, vals)), setter)
+            if controller is None:
+                m, ctrl = set_params(model, dict(zip(names, vals)), setter), None
+                sec_m = m.hybrid.section
+            else:
+                m, ctrl = _closed_loop_at(model, controller, names, kinds, vals, setter)
+                sec_m = m.hybrid_system(controller=ctrl).section
             # A neighbour's cycle is carried over on the section, not as a full state: the
             # section constraint can depend on the swept parameter (the rimless wheel's
             # th = alpha), and the neighbour's full state is then outside this model's domain.
-            g = m.default_guess() if guess is None else m.hybrid.section.lift(
-                sec.reduce(np.asarray(guess, float)))
-            c = find_limit_cycle(m, g, period=period, tol=tol, backend=backend)
+            if guess is not None:
+                g = sec_m.lift(sec.reduce(np.asarray(guess, float)))
+            elif ctrl is None:
+                g = m.default_guess()
+            else:
+                g = closed_loop_guess(m, ctrl, tol=tol, backend=backend)
+            c = find_limit_cycle(m, g, period=period, tol=tol, backend=backend, controller=ctrl)
         except ValueError as exc:  # invalid parameter combination, or a guess outside the domain
             rows.append(_row(model, names, vals, None, names_state, d) | {"message": f"invalid: {exc}"})
             continue
@@ -129,7 +175,7 @@ def _split(values, v0):
 
 
 def sweep(model, params, *, start=None, period=1, continuation=True, executor=None, max_workers=None,
-          results_file=None, progress=True, tol=None, setter=None, backend="scipy"):
+          results_file=None, progress=True, tol=None, setter=None, backend="scipy", controller=None):
     """Existence, stability and gait measures of periodic gaits over a parameter grid.
 
     Parameters
@@ -162,6 +208,13 @@ def sweep(model, params, *, start=None, period=1, continuation=True, executor=No
         Passed to :func:`~hybridgait.find_limit_cycle`; with ``"fast"`` each worker
         loads the compiled kernels from the on-disk cache (see :mod:`hybridgait.fast`;
         for many plain step maps per task use :func:`hybridgait.fast.step_map_batch`).
+    controller : TwistingWalkingController, optional
+        Close the 7-link biped's loop: each swept name is then a gait parameter of the
+        controller (``step_length``, ``hip_ratio``, ``foot_height``, ``target_offset``)
+        or a parameter of the plant (with ``setter`` if given), see the module
+        docstring; ``start`` a cycle of the closed loop (default: Newton from
+        :func:`closed_loop_guess`).  The controller is sent to the workers (it pickles
+        with the library's laws; a law that is a local function needs a thread pool).
 
     Returns
     -------
@@ -169,16 +222,21 @@ def sweep(model, params, *, start=None, period=1, continuation=True, executor=No
         One row per grid point, sorted by the parameters: the parameters, ``exists``,
         ``stable``, ``status`` (``"stable"``, ``"unstable"``, ``"no_cycle"``),
         ``message``, ``step_time``, ``step_length``, ``speed``, ``spectral_radius``,
-        the cycle state and the multipliers (``mult{i}_re``, ``mult{i}_im``).
+        the cycle state and the multipliers (``mult{i}_re``, ``mult{i}_im``).  A measure
+        named like a swept parameter is suffixed ``_cycle`` (sweeping the closed loop's
+        commanded ``step_length`` gives the walked one as ``step_length_cycle``).
     """
     import pandas as pd
 
     if not isinstance(params, dict) or not 1 <= len(params) <= 2:
         raise ValueError(f"params must be a dict of one or two name -> values items, got {params!r}")
     names = tuple(params)
-    grids = []
+    grids, base, kinds = [], [], None
+    if controller is not None:
+        kinds = tuple(_closed_loop_param(model, controller, n, setter)[0] for n in names)
     for n in names:
-        check_param(model, n, setter)
+        base.append(check_param(model, n, setter) if controller is None
+                    else _closed_loop_param(model, controller, n, setter)[1])
         v = np.asarray(params[n], float).ravel()
         if v.size == 0 or not np.all(np.isfinite(v)):
             raise ValueError(f"params[{n!r}] must be a non-empty sequence of finite numbers")
@@ -186,11 +244,13 @@ def sweep(model, params, *, start=None, period=1, continuation=True, executor=No
     if executor is not None and not isinstance(executor, Executor) and not hasattr(executor, "submit"):
         raise ValueError(f"executor must be a concurrent.futures.Executor, got {type(executor).__name__}")
     tol = DEFAULT_TOLERANCES if tol is None else tol
-    base = tuple(check_param(model, n, setter) for n in names)
+    base = tuple(base)
     seed = None
     if continuation:
         if start is None:
-            start = find_limit_cycle(model, tol=tol, period=period, backend=backend)
+            guess = None if controller is None else closed_loop_guess(model, controller, tol=tol, backend=backend)
+            start = find_limit_cycle(model, guess, tol=tol, period=period, backend=backend,
+                                     controller=controller)
         seed = getattr(start, "state", start)
         seed = None if seed is None or not np.all(np.isfinite(seed)) else np.asarray(seed, float)
 
@@ -237,7 +297,8 @@ def sweep(model, params, *, start=None, period=1, continuation=True, executor=No
                 if not pts:
                     done[key] = []
                     continue
-                futures[ex.submit(_run_line, fm, names, pts, sd, period, tol, setter, backend)] = key
+                futures[ex.submit(_run_line, fm, names, pts, sd, period, tol, setter, backend,
+                                  controller, kinds)] = key
             for fut in as_completed(futures):
                 key = futures[fut]
                 rows = fut.result()
