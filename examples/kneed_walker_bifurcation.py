@@ -25,7 +25,8 @@ LOW, STOP = 0.03, 0.125
 
 
 def brute_force_backend():
-    """The compiled backend makes the 400-slope diagram take seconds instead of minutes."""
+    """The compiled backend makes the continued branches (maps with their variational
+    equations) and the 400-slope diagram take seconds instead of minutes."""
     try:
         import numba  # noqa: F401
     except ImportError:
@@ -35,21 +36,22 @@ def brute_force_backend():
 
 def main():
     model = hg.KneedWalker()
-    cycle = hg.find_limit_cycle(model)
+    backend, n = brute_force_backend()
+    cycle = hg.find_limit_cycle(model, backend=backend)
     # Downward: the stable branch folds (det(J - I) = 0) and returns as the unstable
     # short-period gait; upward: period doublings.
-    down = continue_cycles(model, "gamma", start=cycle, stop=LOW, step=2e-3, max_points=120)
-    brs = [continue_cycles(model, "gamma", start=cycle, stop=STOP, step=2e-3)]
+    down = continue_cycles(model, "gamma", start=cycle, stop=LOW, step=2e-3, max_points=120,
+                           backend=backend)
+    brs = [continue_cycles(model, "gamma", start=cycle, stop=STOP, step=2e-3, backend=backend)]
     for _ in range(3):
         pds = [b for b in brs[-1].bifurcations if b.kind == "period_doubling"]
         if not pds:
             break
-        brs.append(switch_branch(model, "gamma", pds[0], stop=STOP))
+        brs.append(switch_branch(model, "gamma", pds[0], stop=STOP, backend=backend))
     for br in [down] + brs:
         for b in br.bifurcations:
             print(f"period {br.period}: {b.kind} at gamma = {b.value:.7f} rad "
                   f"({np.degrees(b.value):.4f} deg)")
-    backend, n = brute_force_backend()
     values = np.linspace(0.045, STOP, n)
     diag = bifurcation_diagram(model, "gamma", values, x0=cycle.state, transient=300, record=64,
                                backend=backend)

@@ -1,8 +1,9 @@
 """The compiled closed loop of the 7-link biped gives the reference's numbers.
 
-Both backends take the same DOP853 steps up to rounding, but the compiled controller
-solves its 6 x 6 systems by its own elimination where the reference calls LAPACK, so
-the vector fields differ by rounding.  Inside the smoothing layer of the law the
+Both backends take the same DOP853 steps up to rounding (their error norms sum in
+another order); the compiled closed loop is the reference's float closed loop
+operation for operation for the default law (bitwise equal vector fields, tested
+below), and differs by rounding for the others.  Inside the smoothing layer of the law the
 closed loop is stiff and the step-size sequence reacts to rounding: from start states
 differing by 1e-15 the *reference itself* ends a step up to a few 1e-10 apart
 (``docs/performance.md``).  The bounds are those of ``test_fast_backend``, ``10 (atol +
@@ -376,3 +377,24 @@ def test_super_twisting_batch_rows_are_single_maps(robot):
     assert res.states.shape == (2, 1, 12) and list(res.status) == ["completed"] * 2
     assert np.array_equal(res.states[0, 0], one.state)
     assert res.step_times[0, 0] == one.step_time
+
+
+@pytest.mark.parametrize("model_error", [False, True], ids=["exact", "model_error"])
+def test_default_law_vector_field_is_the_references_bitwise(robot, model_error):
+    """The kernel evaluates ``WalkingOutputs.evaluate_floats``, the reduced solve and the
+    generated inverse dynamics in the reference's order: the same floats, at states
+    away from and inside the law's smoothing layer; the decoupling guard too."""
+    cm = hg.Biped7(m1=10.1, m3=20.4) if model_error else None
+    ctrl = TwistingWalkingController(robot, controller_model=cm)
+    hs = robot.hybrid_system(controller=ctrl)
+    ph = hs.phases["single_support"]
+    b = fast._api.bind(robot, ctrl)
+    rng = np.random.default_rng(5)
+    x0 = hg.step_map(robot, ctrl.start_state(), controller=ctrl, tol=TOL).impacts[-1].state_minus
+    guard = [g for g in ph.guards if g.name == "decoupling"][0]
+    for scale in (1e-2, 1e-7, 0.0):
+        x = x0 + scale * rng.standard_normal(12)
+        got = np.empty(12)
+        b.mod.rhs(0, 0.0, x, b.p, got)
+        assert np.array_equal(got, np.asarray(ph.rhs(0.0, x)))
+        assert b.mod.guard(0, 5, 0.0, x, b.p) == guard.fun(0.0, x)

@@ -636,14 +636,15 @@ def switch_branch(model, param, bifurcation, *, stop, amplitudes=(1e-3, 3e-3, 1e
     check_param(model, param, setter)
     c0 = bifurcation.cycle
     k = 2 * c0.period
-    sec = model.hybrid.section
     lam, vec = np.linalg.eig(c0.jacobian)
     v = np.real(vec[:, np.argmin(np.abs(lam + 1.0))])
     v /= np.linalg.norm(v)
     offset = 1e-3 * (stop - bifurcation.value) if offset is None else float(offset)
     p = bifurcation.value + offset
     m = set_params(model, {param: p}, setter)
-    z0 = sec.reduce(c0.state)
+    # The section can depend on the parameter: reduce at the bifurcation, lift at p.
+    z0 = set_params(model, {param: bifurcation.value}, setter).hybrid.section.reduce(c0.state)
+    sec = m.hybrid.section
     for a in amplitudes:
         for sgn in (1.0, -1.0):
             c = _solve(m, sec.lift(z0 + sgn * a * v), k, tol, kwargs.get("integrator", "DOP853"),

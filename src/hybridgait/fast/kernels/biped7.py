@@ -47,16 +47,20 @@ import math
 import numpy as np
 
 from hybridgait.models._generated import biped7 as _gen
-from .common import _inline, _jit, copy_tuple, plastic_impact, solve_in_place  # fragment  # noqa: F401
+from .common import _inline, _jit, copy_tuple, plastic_impact  # fragment  # noqa: F401
 
 b7_points_t = _jit(_gen.points)
 b7_jacobians_t = _jit(_gen.point_jacobians)
-b7_accel_bias_t = _jit(_gen.point_accel_bias)
 b7_mass_t = _jit(_gen.mass_matrix)
-b7_bias_t = _jit(_gen.bias)
 b7_forward_t = _jit(_gen.forward_dynamics)
 b7_momentum_t = _jit(_gen.momentum)
 b7_floating_t = _jit(_gen.impact_floating)
+# The controller's kinematics and inverse dynamics: the generated functions the
+# reference's closed loop calls (``WalkingOutputs.evaluate_floats``,
+# ``ScalarClosedLoop.torques``), so both backends do the same float operations.
+b7_walking_t = _jit(_gen.walking_kinematics)
+b7_walking_jacobian_t = _jit(_gen.walking_jacobian)
+b7_inverse_t = _jit(_gen.inverse_dynamics)
 
 _FD_STEP = np.finfo(np.float64).eps ** (1.0 / 3.0)
 #: controls.outputs.SINGULAR_DETERMINANT, models.biped7.FOOT_PENETRATION
@@ -183,80 +187,105 @@ def b7_law_states(p):
     return 6 if p[36] == _SUPER else 0
 
 
+@_inline
+def b7_dot6(a, o, x, k):
+    """``a[o:o+6] . x[k:k+6]`` summed left to right, as the reference's Python floats."""
+    acc = a[o] * x[k]
+    for c in range(1, 6):
+        acc += a[o + c] * x[k + c]
+    return acc
+
+
 @_jit
-def b7_outputs(x, p, y, dy, Jh, bias):
-    """``WalkingOutputs.evaluate`` on the controller model: ``y``, ``dy``, ``J_h``, ``dJ_h/dt dq``."""
+def b7_outputs(x, p, y, dy, Jr, br):
+    """``WalkingOutputs.evaluate_floats`` on the controller model, operation for
+    operation: ``y``, ``dy``, the first three rows ``Jr`` of ``J_h`` (the others are the
+    unit rows ``e2, e3, e6``) and the first three entries ``br`` of ``dJ_h/dt dq``."""
     pc = p[16:32]
-    pts = np.empty(30)
-    J = np.empty(180)
-    b = np.empty(30)
-    copy_tuple(b7_points_t(x, pc), pts)
-    copy_tuple(b7_jacobians_t(x, pc), J)
-    copy_tuple(b7_accel_bias_t(x, x[6:12], pc), b)
+    k = np.empty(24)
+    copy_tuple(b7_walking_t(x, x[6:12], pc), k)
+    p5x, p5y, p3x = k[0], k[1], k[2]
     s, mu, d, delta = p[32], p[33], p[34], p[35]
-    u = pts[2 * _ANKLE]
-    g = d * (1.0 - u * u / (s * s))
-    dg = -2.0 * d * u / (s * s)
+    g = d * (1.0 - p5x * p5x / (s * s))
+    dg = -2.0 * d * p5x / (s * s)
     ddg = -2.0 * d / (s * s)
-    v5x = 0.0
     for c in range(6):
-        v5x += J[12 * _ANKLE + c] * x[6 + c]
-    for r in range(6):
-        for c in range(6):
-            Jh[r, c] = 0.0
-    for c in range(6):
-        Jh[0, c] = J[12 * _ANKLE + c]
-        Jh[1, c] = J[12 * _ANKLE + 6 + c] - dg * J[12 * _ANKLE + c]
-        Jh[2, c] = J[12 * _HIP + c]
-    Jh[3, 1] = 1.0
-    Jh[4, 2] = 1.0
-    Jh[5, 5] = 1.0
-    bias[0] = b[2 * _ANKLE]
-    bias[1] = b[2 * _ANKLE + 1] - dg * b[2 * _ANKLE] - ddg * v5x * v5x
-    bias[2] = b[2 * _HIP]
-    bias[3] = 0.0
-    bias[4] = 0.0
-    bias[5] = 0.0
-    y[0] = u - (s + delta)
-    y[1] = pts[2 * _ANKLE + 1] - g
-    y[2] = pts[2 * _HIP] - mu * s
+        Jr[0, c] = k[3 + c]
+        Jr[1, c] = k[9 + c] - dg * k[3 + c]
+        Jr[2, c] = k[15 + c]
+    v5x = b7_dot6(k, 3, x, 6)
+    y[0] = p5x - (s + delta)
+    y[1] = p5y - g
+    y[2] = p3x - mu * s
     y[3] = x[1]
     y[4] = x[2]
     y[5] = x[5]
-    for r in range(6):
-        acc = 0.0
-        for c in range(6):
-            acc += Jh[r, c] * x[6 + c]
-        dy[r] = acc
+    dy[0] = v5x
+    acc1 = Jr[1, 0] * x[6]
+    acc2 = Jr[2, 0] * x[6]
+    for c in range(1, 6):
+        acc1 += Jr[1, c] * x[6 + c]
+        acc2 += Jr[2, c] * x[6 + c]
+    dy[1] = acc1
+    dy[2] = acc2
+    dy[3] = x[7]
+    dy[4] = x[8]
+    dy[5] = x[11]
+    br[0] = k[21]
+    br[1] = k[22] - dg * k[21] - ddg * v5x * v5x
+    br[2] = k[23]
+
+
+@_inline
+def b7_reduced_det(J, r0, r1, r2):
+    """``outputs.reduced_determinant``: columns 1, 4, 5 of rows ``r0, r1, r2`` of ``J``."""
+    a00, a01, a02 = J[r0, 0], J[r0, 3], J[r0, 4]
+    a10, a11, a12 = J[r1, 0], J[r1, 3], J[r1, 4]
+    a20, a21, a22 = J[r2, 0], J[r2, 3], J[r2, 4]
+    return (a00 * (a11 * a22 - a12 * a21) - a01 * (a10 * a22 - a12 * a20)
+            + a02 * (a10 * a21 - a11 * a20))
 
 
 @_jit
-def b7_commanded(p, v, Jh, bias, ddq_c):
-    """The accelerations ``J_h^-1 (v - dJ_h/dt dq)`` the linearization commands (eq. 17);
-    False where ``J_h`` is singular.  ``Jh`` is overwritten by its factorization."""
+def b7_commanded(p, v, Jr, br, ddq_c):
+    """The accelerations ``J_h^-1 (v - dJ_h/dt dq)`` the linearization commands (eq. 17),
+    by ``outputs.reduced_solve`` (Cramer's rule on the 3 x 3 system in ``ddq1, ddq4,
+    ddq5``; ``ddq2, ddq3, ddq6`` are ``v4, v5, v6``); False where ``|det J_h|`` is at
+    most ``1e-8 * 8 l1 l4 l5`` (``linearizing_torques``)."""
     pc = p[16:32]
-    for i in range(6):
-        ddq_c[i] = v[i] - bias[i]
-    det = solve_in_place(Jh, ddq_c, 6)
-    return abs(det) > _SINGULAR * 8.0 * pc[1] * pc[4] * pc[5]
+    det = b7_reduced_det(Jr, 0, 1, 2)
+    if not abs(det) > _SINGULAR * 8.0 * pc[1] * pc[4] * pc[5]:
+        return False
+    r3, r4, r5 = v[3], v[4], v[5]
+    c0 = (v[0] - br[0]) - Jr[0, 1] * r3 - Jr[0, 2] * r4 - Jr[0, 5] * r5
+    c1 = (v[1] - br[1]) - Jr[1, 1] * r3 - Jr[1, 2] * r4 - Jr[1, 5] * r5
+    c2 = (v[2] - br[2]) - Jr[2, 1] * r3 - Jr[2, 2] * r4 - Jr[2, 5] * r5
+    a00, a01, a02 = Jr[0, 0], Jr[0, 3], Jr[0, 4]
+    a10, a11, a12 = Jr[1, 0], Jr[1, 3], Jr[1, 4]
+    a20, a21, a22 = Jr[2, 0], Jr[2, 3], Jr[2, 4]
+    m0 = a10 * a21 - a11 * a20
+    m1 = a10 * a22 - a12 * a20
+    m2 = a11 * a22 - a12 * a21
+    ddq_c[0] = (c0 * m2 - a01 * (c1 * a22 - a12 * c2) + a02 * (c1 * a21 - a11 * c2)) / det
+    ddq_c[1] = r3
+    ddq_c[2] = r4
+    ddq_c[3] = (a00 * (c1 * a22 - a12 * c2) - c0 * m1 + a02 * (a10 * c2 - c1 * a20)) / det
+    ddq_c[4] = (a00 * (a11 * c2 - c1 * a21) - a01 * (a10 * c2 - c1 * a20) + c0 * m0) / det
+    ddq_c[5] = r5
+    return True
 
 
 @_jit
-def b7_torques_of(x, p, rhs, tau):
-    """Joint torques ``A^-1 (B ddq + C dq + G)`` of the commanded accelerations ``rhs``."""
-    pc = p[16:32]
-    B = np.empty(36)
-    h = np.empty(6)
-    copy_tuple(b7_mass_t(x, pc), B)
-    copy_tuple(b7_bias_t(x, x[6:12], pc), h)
-    # u = B ddq + C dq + G, then tau = A^-1 u (back-substitution of the bidiagonal A).
-    acc = 0.0
-    for r in range(5, -1, -1):
-        u = 0.0
-        for c in range(6):
-            u += B[6 * r + c] * rhs[c]
-        acc += u + h[r]
-        tau[r] = acc
+def b7_torques_of(x, p, ddq, tau):
+    """Joint torques ``A^-1 (B ddq + C dq + G)`` of the commanded accelerations ``ddq``
+    on the controller model (the generated ``inverse_dynamics``, then the
+    back-substitution of the bidiagonal ``A``, as ``ScalarClosedLoop.torques``)."""
+    u = np.empty(6)
+    copy_tuple(b7_inverse_t(x, ddq, p[16:32]), u)
+    tau[5] = u[5]
+    for r in range(4, 0, -1):
+        tau[r] = tau[r + 1] + u[r]
+    tau[0] = tau[1] + u[0]
 
 
 @_jit
@@ -267,23 +296,23 @@ def b7_closed_loop(ph, x, p, tau, ddq, need_tau, rate):
     y = np.empty(6)
     dy = np.empty(6)
     v = np.empty(6)
-    bias = np.empty(6)
-    Jh = np.empty((6, 6))
-    b7_outputs(x, p, y, dy, Jh, bias)
+    br = np.empty(3)
+    Jr = np.empty((3, 6))
+    b7_outputs(x, p, y, dy, Jr, br)
     b7_law(p, x, y, dy, v, rate)
     # The commanded accelerations are the plant's only for the exact model and no force.
     exact = p[_EXACT] != 0.0 and p[_PHASES + 8 * ph + 1] == 0.0
-    return b7_respond(ph, x, p, v, Jh, bias, tau, ddq, need_tau, exact)
+    return b7_respond(ph, x, p, v, Jr, br, tau, ddq, need_tau, exact)
 
 
 @_jit
-def b7_respond(ph, x, p, v, Jh, bias, tau, ddq, need_tau, exact):
+def b7_respond(ph, x, p, v, Jr, br, tau, ddq, need_tau, exact):
     """The closed loop's response to the auxiliary input ``v``: the commanded
     accelerations (eq. 17), the torques (eq. 18) with ``need_tau`` or unless ``exact``,
     and the accelerations (the commanded ones if ``exact``, else the plant's); False
-    where ``J_h`` is singular (``Jh`` is overwritten by its factorization)."""
+    where ``J_h`` is singular (``Jr``, ``br``: ``b7_outputs``)."""
     ddq_c = np.empty(6)
-    if not b7_commanded(p, v, Jh, bias, ddq_c):
+    if not b7_commanded(p, v, Jr, br, ddq_c):
         return False
     if need_tau or not exact:
         b7_torques_of(x, p, ddq_c, tau)
@@ -328,18 +357,18 @@ def b7_linearized_field(ph, x, p, x0, y0, dy0, v0, r0, sl, out):
     y = np.empty(6)
     dy = np.empty(6)
     v = np.empty(6)
-    bias = np.empty(6)
-    Jh = np.empty((6, 6))
+    br = np.empty(3)
+    Jr = np.empty((3, 6))
     tau = np.empty(6)
     ddq = np.empty(6)
-    b7_outputs(x, p, y, dy, Jh, bias)
+    b7_outputs(x, p, y, dy, Jr, br)
     nw = b7_law_states(p)
     for i in range(6):
         v[i] = v0[i] + sl[0, i] * (y[i] - y0[i]) + sl[1, i] * (dy[i] - dy0[i])
         if nw:
             v[i] = v[i] + (x[12 + i] - x0[12 + i])  # v_w = 1
     # Through the plant's forward dynamics, as the reference's Jacobian.
-    ok = b7_respond(ph, x, p, v, Jh, bias, tau, ddq, True, False)
+    ok = b7_respond(ph, x, p, v, Jr, br, tau, ddq, True, False)
     for j in range(6):
         out[j] = x[6 + j]
         out[6 + j] = ddq[j] if ok else np.nan
@@ -360,9 +389,9 @@ def jac(ph, t, x, p, out):
     v0 = np.empty(6)
     r0 = np.zeros(6)
     sl = np.zeros((4, 6))
-    bias = np.empty(6)
-    Jh = np.empty((6, 6))
-    b7_outputs(x, p, y0, dy0, Jh, bias)
+    br = np.empty(3)
+    Jr = np.empty((3, 6))
+    b7_outputs(x, p, y0, dy0, Jr, br)
     b7_law(p, x, y0, dy0, v0, r0)
     lin = b7_law_slopes(p, y0, dy0, sl[0], sl[1], sl[2], sl[3])
     xw = np.empty(n)
@@ -389,19 +418,13 @@ def jac(ph, t, x, p, out):
 
 @_jit
 def b7_decoupling(x, p):
-    """``WalkingOutputs.determinant`` on the controller model (no parabola term)."""
-    J = np.empty(180)
-    copy_tuple(b7_jacobians_t(x, p[16:32]), J)
-    A = np.zeros((6, 6))
-    for c in range(6):
-        A[0, c] = J[12 * _ANKLE + c]
-        A[1, c] = J[12 * _ANKLE + 6 + c]
-        A[2, c] = J[12 * _HIP + c]
-    A[3, 1] = 1.0
-    A[4, 2] = 1.0
-    A[5, 5] = 1.0
-    b = np.zeros(6)
-    return solve_in_place(A, b, 6)
+    """``WalkingOutputs.determinant`` on the controller model: the reduced determinant
+    of the generated ``walking_jacobian`` rows (the parabola's slope adds a multiple of
+    row 1 to row 2, no effect on it)."""
+    k = np.empty(18)
+    copy_tuple(b7_walking_jacobian_t(x, p[16:32]), k)
+    J = k.reshape((3, 6))
+    return b7_reduced_det(J, 0, 1, 2)
 
 
 @_jit
