@@ -49,7 +49,7 @@ def test_branch_in_the_step_length(closed_loop):
 
 def test_closed_loop_parameters_are_checked(closed_loop):
     robot, ctrl, cycle = closed_loop
-    with pytest.raises(ValueError, match="gait parameters .*step_length.* or a parameter of the plant .*m3"):
+    with pytest.raises(ValueError, match="gait parameters .*step_length.*law .*alpha.* or a parameter of the plant .*m3"):
         continue_cycles(robot, "gains", start=cycle, stop=21.0, controller=ctrl, backend="fast")
     with pytest.raises(ValueError, match="setter"):
         continue_cycles(robot, "step_length", start=cycle, stop=0.16, controller=ctrl,
@@ -139,3 +139,23 @@ def test_with_plant(closed_loop):
         ctrl.with_plant(hg.CompassGait())
     with pytest.raises(ValueError, match="controller_model must be a Biped7"):
         ctrl.with_plant(plant, controller_model="exact")
+
+
+def test_branch_in_the_exponent_of_the_finite_time_law(closed_loop):
+    """``alpha`` of eq. (20), a scalar parameter of the law (``with_law_params``): each
+    point is a cycle of a controller built from scratch with that exponent."""
+    robot, ctrl, cycle = closed_loop
+    assert ctrl.law_parameters() == ("alpha", "smoothing")
+    br = continue_cycles(robot, "alpha", start=cycle, stop=0.75, step=0.02, controller=ctrl, tol=TOL,
+                         backend="fast", detect=False)
+    assert br.success and br.values[-1] == 0.75 and len(br.values) >= 3
+    for value, c in zip(br.values, br.cycles):
+        assert _residual(robot, TwistingWalkingController(robot, alpha=value), c.state) < 1e-8
+    # The exponent moves the gait: the last cycle is not the first one's.
+    assert np.max(np.abs(br.cycles[-1].state - cycle.state)) > 1e-6
+    c2 = ctrl.with_law_params(alpha=0.8)
+    assert c2.law.alpha == 0.8 and ctrl.law.alpha == 0.7 and c2.outputs is ctrl.outputs
+    with pytest.raises(ValueError, match="not a scalar parameter of the law FiniteTimeLaw; allowed: alpha"):
+        ctrl.with_law_params(k1=1.0)
+    with pytest.raises(ValueError, match="alpha must be in"):
+        ctrl.with_law_params(alpha=1.5)

@@ -83,3 +83,13 @@ def test_a_sweep_in_the_commanded_step_length_resumes(tmp_path):
     assert first["exists"].all() and path.read_text().count("\n") == 2
     again = sweep(ROBOT, {"step_length": [0.15, 0.152]}, **kw)
     assert again.equals(first) and path.read_text().count("\n") == 2
+
+
+def test_a_sweep_in_the_laws_exponent():
+    """``alpha`` of eq. (20), a scalar parameter of the law (``with_law_params``)."""
+    df = sweep(ROBOT, {"alpha": [0.7, 0.72]}, controller=CTRL, tol=TOL, backend="fast",
+               executor=ThreadPoolExecutor(1), progress=False)
+    assert df["exists"].all() and list(df["alpha"]) == [0.7, 0.72]
+    for _, row in df.iterrows():
+        ctrl = TwistingWalkingController(ROBOT, alpha=row["alpha"])
+        assert _residual(ROBOT, ctrl, row[STATE].to_numpy(float)) < 1e-8

@@ -76,22 +76,43 @@ def check_param(model, param, setter=None):
 
 def _closed_loop_param(model, controller, param, setter):
     """``(kind, value)`` of the closed loop's parameter ``param``: ``"gait"`` for a gait
-    parameter of the controller (``OUTPUT_PARAMETERS``), ``"model"`` for a parameter of
-    the plant (the controller follows it, ``with_plant``); ValueError otherwise."""
+    parameter of the controller (``OUTPUT_PARAMETERS``), ``"law"`` for a scalar
+    parameter of its law (``law_parameters()``, e.g. ``alpha``), ``"model"`` for a
+    parameter of the plant (the controller follows it, ``with_plant``); ValueError
+    otherwise."""
     allowed = getattr(controller, "OUTPUT_PARAMETERS", None)
     if allowed is None or not hasattr(controller, "with_plant"):
         raise ValueError(f"controller must be a TwistingWalkingController, got {type(controller).__name__}")
-    if param in allowed:
+    law = controller.law_parameters()
+    if param in allowed or param in law:
         if setter is not None:
-            raise ValueError(f"setter applies to model parameters; {param!r} is a gait parameter "
-                             "of the controller, changed without a setter")
-        return "gait", float(getattr(controller.outputs, param))
+            raise ValueError(f"setter applies to model parameters; {param!r} is a parameter of the "
+                             "controller, changed without a setter")
+        if param in allowed:
+            return "gait", float(getattr(controller.outputs, param))
+        return "law", float(getattr(controller.law, param))
     try:
         return "model", check_param(model, param, setter)
     except ValueError:
         names = [f.name for f in dataclasses.fields(model)] if dataclasses.is_dataclass(model) else []
-        raise ValueError(f"with a controller, param must be one of its gait parameters {list(allowed)} "
-                         f"or a parameter of the plant {names}, got {param!r}") from None
+        raise ValueError(f"with a controller, param must be one of its gait parameters {list(allowed)}, "
+                         f"a scalar parameter of its law {list(law)} or a parameter of the plant "
+                         f"{names}, got {param!r}") from None
+
+
+def _closed_loop_at(model, controller, names, kinds, values, setter):
+    """``(plant, controller)`` of the closed loop with ``names`` (of ``kinds``, see
+    :func:`_closed_loop_param`) set to ``values``."""
+    plant = {n: v for n, k, v in zip(names, kinds, values) if k == "model"}
+    gait = {n: float(v) for n, k, v in zip(names, kinds, values) if k == "gait"}
+    law = {n: float(v) for n, k, v in zip(names, kinds, values) if k == "law"}
+    m = set_params(model, plant, setter) if plant else model
+    c = controller.with_plant(m) if plant else controller
+    if gait:
+        c = c.with_outputs(**gait)
+    if law:
+        c = c.with_law_params(**law)
+    return m, c
 
 
 @dataclass(frozen=True)
@@ -258,20 +279,20 @@ class _Problem:
 
     def at(self, p):
         """The model at parameter value ``p``."""
-        if self.kind == "gait":
+        if self.kind != "model":
             return self.model
         return self._cached(("model", float(p)), lambda: set_params(self.model, {self.param: p}, self.setter))
 
     def controller_at(self, p):
-        """The controller at parameter value ``p`` (None for open-loop models): the
-        controller with the gait parameter changed, or closing the loop of the plant at
-        ``p`` (``TwistingWalkingController.with_plant``)."""
+        """The controller at parameter value ``p`` (None for open-loop models): with the
+        gait or law parameter changed, or closing the loop of the plant at ``p``
+        (``TwistingWalkingController.with_plant``)."""
         if self.controller is None:
             return None
-        if self.kind == "gait":
-            return self._cached(("controller", float(p)),
-                                lambda: self.controller.with_outputs(**{self.param: p}))
-        return self._cached(("controller", float(p)), lambda: self.controller.with_plant(self.at(p)))
+        if self.kind == "model":  # the cached plant at p, so that bindings are reused
+            return self._cached(("controller", float(p)), lambda: self.controller.with_plant(self.at(p)))
+        return self._cached(("controller", float(p)), lambda: _closed_loop_at(
+            self.model, self.controller, (self.param,), (self.kind,), (p,), self.setter)[1])
 
     def section_at(self, p):
         """The Poincare section of the system at ``p`` (``None``: the start model's).
@@ -425,10 +446,12 @@ def continue_cycles(model, param, *, start, stop, method="pseudo-arclength", ste
     controller : TwistingWalkingController, optional
         Close the 7-link biped's loop with it (``start`` a cycle of the closed loop).
         ``param`` is then one of its gait parameters (``step_length``, ``hip_ratio``,
-        ``foot_height``, ``target_offset``), changed by ``controller.with_outputs``, or
-        a parameter of the plant (``m3``, ``l1``, ...; with ``setter`` if given),
-        closed by ``controller.with_plant``: an exact-model controller follows the
-        plant, a controller with its own ``controller_model`` keeps it.
+        ``foot_height``, ``target_offset``), changed by ``controller.with_outputs``; a
+        scalar parameter of its law (``controller.law_parameters()``, e.g. ``alpha``
+        of eq. 20), changed by ``controller.with_law_params``; or a parameter of the
+        plant (``m3``, ``l1``, ...; with ``setter`` if given), closed by
+        ``controller.with_plant``: an exact-model controller follows the plant, a
+        controller with its own ``controller_model`` keeps it.
 
     Returns
     -------

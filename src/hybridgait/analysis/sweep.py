@@ -12,11 +12,11 @@ tables.  With ``continuation=False`` every point is its own task, started from
 ``model.default_guess()``.
 
 With a ``controller`` (the 7-link biped's closed loop) a swept name is a gait parameter
-of the controller or a parameter of the plant, as in
-:func:`~hybridgait.analysis.continue_cycles`: the controller at a grid point is
-``controller.with_plant(plant).with_outputs(...)`` (an exact-model controller follows
-the plant, one with its own model keeps it), and a point without a neighbour's cycle
-starts from :func:`closed_loop_guess`.
+of the controller, a scalar parameter of its law (``alpha``, ...) or a parameter of the
+plant, as in :func:`~hybridgait.analysis.continue_cycles`: the controller at a grid
+point is ``controller.with_plant(plant).with_outputs(...).with_law_params(...)`` (an
+exact-model controller follows the plant, one with its own model keeps it), and a
+point without a neighbour's cycle starts from :func:`closed_loop_guess`.
 
 Every grid point gets a row, failures included (``exists=False`` and the reason in
 ``message``).  With ``results_file`` the rows of each finished line are appended as
@@ -32,7 +32,7 @@ from pathlib import Path
 import numpy as np
 
 from ..hybrid.tolerances import DEFAULT_TOLERANCES
-from .continuation import _closed_loop_param, check_param, set_params
+from .continuation import _closed_loop_at, _closed_loop_param, check_param, set_params
 from .limit_cycle import find_limit_cycle
 from .step_map import step_map
 
@@ -54,15 +54,6 @@ def closed_loop_guess(model, controller, *, tol=None, backend="scipy", steps=CLO
             break
         x = r.state
     return x
-
-
-def _closed_loop_at(model, controller, names, kinds, vals, setter):
-    """``(plant, controller)`` at one grid point of a closed-loop sweep."""
-    plant = {n: v for n, k, v in zip(names, kinds, vals) if k == "model"}
-    gait = {n: float(v) for n, k, v in zip(names, kinds, vals) if k == "gait"}
-    m = set_params(model, plant, setter) if plant else model
-    c = controller.with_plant(m) if plant else controller
-    return m, (c.with_outputs(**gait) if gait else c)
 
 
 def default_executor(max_workers=None):
@@ -210,8 +201,9 @@ def sweep(model, params, *, start=None, period=1, continuation=True, executor=No
         for many plain step maps per task use :func:`hybridgait.fast.step_map_batch`).
     controller : TwistingWalkingController, optional
         Close the 7-link biped's loop: each swept name is then a gait parameter of the
-        controller (``step_length``, ``hip_ratio``, ``foot_height``, ``target_offset``)
-        or a parameter of the plant (with ``setter`` if given), see the module
+        controller (``step_length``, ``hip_ratio``, ``foot_height``, ``target_offset``),
+        a scalar parameter of its law (``controller.law_parameters()``) or a parameter
+        of the plant (with ``setter`` if given), see the module
         docstring; ``start`` a cycle of the closed loop (default: Newton from
         :func:`closed_loop_guess`).  The controller is sent to the workers (it pickles
         with the library's laws; a law that is a local function needs a thread pool).

@@ -169,6 +169,33 @@ class TwistingWalkingController:
         new._scalar_loop = new.scalar_closed_loop()
         return new
 
+    def law_parameters(self) -> tuple:
+        """Names of the law's scalar parameters that :meth:`with_law_params` can change
+        (fields of a dataclass law holding one number, e.g. ``alpha`` and ``smoothing``
+        of :class:`FiniteTimeLaw`, or a gain given as one value for every output)."""
+        law = self.law
+        if not dataclasses.is_dataclass(law):
+            return ()
+        return tuple(f.name for f in dataclasses.fields(law)
+                     if np.size(getattr(law, f.name)) == 1 and np.ndim(getattr(law, f.name)) == 0)
+
+    def with_law_params(self, **changes) -> "TwistingWalkingController":
+        """A copy with scalar parameters of the law changed (:meth:`law_parameters`),
+        the law rebuilt by ``dataclasses.replace`` (so its checks run).  Plant, controller
+        model and outputs are shared.  Used by :func:`hybridgait.analysis.continue_cycles`
+        and :func:`hybridgait.analysis.sweep` to follow a gait in, e.g., the exponent
+        ``alpha`` of eq. (20)."""
+        allowed = self.law_parameters()
+        bad = sorted(set(changes) - set(allowed))
+        if bad:
+            raise ValueError(f"with_law_params: {bad[0]!r} is not a scalar parameter of the law "
+                             f"{type(self.law).__name__}; allowed: {', '.join(allowed) or 'none'}")
+        new = copy.copy(self)
+        new.law = dataclasses.replace(self.law, **{k: float(v) for k, v in changes.items()})
+        new.n_states = int(new.law.n_states(6)) if hasattr(new.law, "n_states") else 0
+        new._scalar_loop = new.scalar_closed_loop()
+        return new
+
     def with_plant(self, plant, *, controller_model=None) -> "TwistingWalkingController":
         """A copy of this controller closing the loop of another plant (a ``Biped7``).
 
