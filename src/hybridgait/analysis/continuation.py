@@ -100,9 +100,14 @@ def _closed_loop_param(model, controller, param, setter):
                          f"{names}, got {param!r}") from None
 
 
-def _closed_loop_at(model, controller, names, kinds, values, setter):
-    """``(plant, controller)`` of the closed loop with ``names`` (of ``kinds``, see
-    :func:`_closed_loop_param`) set to ``values``."""
+def _system_at(model, controller, names, kinds, values, setter):
+    """``(model, controller)`` with the parameters ``names`` set to ``values``: open loop
+    (``controller`` None) by ``set_params``; closed loop by the ``kinds`` of
+    :func:`_closed_loop_param`, the plant's through ``set_params`` and
+    ``controller.with_plant``, the gait's through ``with_outputs``, the law's through
+    ``with_law_params``."""
+    if controller is None:
+        return set_params(model, dict(zip(names, values)), setter), None
     plant = {n: v for n, k, v in zip(names, kinds, values) if k == "model"}
     gait = {n: float(v) for n, k, v in zip(names, kinds, values) if k == "gait"}
     law = {n: float(v) for n, k, v in zip(names, kinds, values) if k == "law"}
@@ -254,22 +259,23 @@ class Branch:
 class _Problem:
     """``F(z, p)`` and its derivatives for one model, parameter and period.
 
-    With a ``controller`` (the 7-link biped's closed loop) ``param`` is one of its gait
-    parameters (``TwistingWalkingController.OUTPUT_PARAMETERS``; the model is fixed) or
-    a parameter of the plant (the controller closes the loop of the plant at ``p``).
+    With a ``controller`` (the 7-link biped's closed loop) ``param`` is a gait parameter
+    of it, a scalar parameter of its law (the model is fixed) or a parameter of the
+    plant (the controller closes the loop of the plant at ``p``): see
+    :func:`_closed_loop_param`.
     """
 
     def __init__(self, model, param, period, tol, method, setter=None, backend="scipy",
                  controller=None):
         self.model, self.param, self.period, self.tol, self.method = model, param, period, tol, method
         self.setter, self.backend, self.controller = setter, backend, controller
-        # With a controller: a gait parameter of it, or a parameter of the plant.
-        self.kind = "model" if controller is None else _closed_loop_param(model, controller, param, setter)[0]
+        self.kind = None if controller is None else _closed_loop_param(model, controller, param, setter)[0]
         self.d = self.section_at(None).dim
         self._at = {}
 
     def _cached(self, key, make):
-        # The same objects for the same value, so that compiled bindings are reused.
+        # The same objects for the same value, so that compiled bindings are reused and
+        # a closed loop's hybrid system is built once per value.
         e = self._at.get(key)
         if e is None:
             if len(self._at) >= 64:
@@ -277,29 +283,28 @@ class _Problem:
             e = self._at[key] = make()
         return e
 
+    def system_at(self, p):
+        """``(model, controller)`` at parameter value ``p`` (controller None for open-loop
+        models), see :func:`_system_at`."""
+        return self._cached(("system", float(p)), lambda: _system_at(
+            self.model, self.controller, (self.param,), (self.kind,), (p,), self.setter))
+
     def at(self, p):
         """The model at parameter value ``p``."""
-        if self.kind != "model":
-            return self.model
-        return self._cached(("model", float(p)), lambda: set_params(self.model, {self.param: p}, self.setter))
+        return self.system_at(p)[0]
 
     def controller_at(self, p):
-        """The controller at parameter value ``p`` (None for open-loop models): with the
-        gait or law parameter changed, or closing the loop of the plant at ``p``
-        (``TwistingWalkingController.with_plant``)."""
-        if self.controller is None:
-            return None
-        if self.kind == "model":  # the cached plant at p, so that bindings are reused
-            return self._cached(("controller", float(p)), lambda: self.controller.with_plant(self.at(p)))
-        return self._cached(("controller", float(p)), lambda: _closed_loop_at(
-            self.model, self.controller, (self.param,), (self.kind,), (p,), self.setter)[1])
+        """The controller at parameter value ``p`` (None for open-loop models)."""
+        return self.system_at(p)[1]
 
     def section_at(self, p):
         """The Poincare section of the system at ``p`` (``None``: the start model's).
         It can depend on the parameter (the biped's lift on its link lengths, the
         rimless wheel's on its spoke angle)."""
-        m, c = (self.model, self.controller) if p is None else (self.at(p), self.controller_at(p))
-        return m.hybrid.section if c is None else m.hybrid_system(controller=c).section
+        if p is None:
+            return self.model.hybrid_system(controller=self.controller).section
+        return self._cached(("section", float(p)), lambda: self.at(p).hybrid_system(
+            controller=self.controller_at(p)).section)
 
     def residual(self, z, p):
         fz, _ = section_map(self.at(p), z, period=self.period, tol=self.tol, method=self.method,

@@ -32,7 +32,7 @@ from pathlib import Path
 import numpy as np
 
 from ..hybrid.tolerances import DEFAULT_TOLERANCES
-from .continuation import _closed_loop_at, _closed_loop_param, check_param, set_params
+from .continuation import _closed_loop_param, _system_at, check_param
 from .limit_cycle import find_limit_cycle
 from .step_map import step_map
 
@@ -89,17 +89,13 @@ def _run_line(model, names, points, seed, period, tol, setter=None, backend="sci
     """Rows of one line: ``points`` a list of parameter tuples, walked in order."""
     rows, guess = [], seed
     names_state = tuple(model.state_names)
-    sec = model.hybrid.section if controller is None else model.hybrid_system(controller=controller).section
+    sec = model.hybrid_system(controller=controller).section
     d = sec.dim
     last = None
     for vals in points:
         try:
-            if controller is None:
-                m, ctrl = set_params(model, dict(zip(names, vals)), setter), None
-                sec_m = m.hybrid.section
-            else:
-                m, ctrl = _closed_loop_at(model, controller, names, kinds, vals, setter)
-                sec_m = m.hybrid_system(controller=ctrl).section
+            m, ctrl = _system_at(model, controller, names, kinds, vals, setter)
+            sec_m = m.hybrid_system(controller=ctrl).section
             # A neighbour's cycle is carried over on the section, not as a full state: the
             # section constraint can depend on the swept parameter (the rimless wheel's
             # th = alpha), and the neighbour's full state is then outside this model's domain.
@@ -223,12 +219,12 @@ def sweep(model, params, *, start=None, period=1, continuation=True, executor=No
     if not isinstance(params, dict) or not 1 <= len(params) <= 2:
         raise ValueError(f"params must be a dict of one or two name -> values items, got {params!r}")
     names = tuple(params)
-    grids, base, kinds = [], [], None
-    if controller is not None:
-        kinds = tuple(_closed_loop_param(model, controller, n, setter)[0] for n in names)
+    if controller is None:
+        kinds, base = None, tuple(check_param(model, n, setter) for n in names)
+    else:
+        kinds, base = zip(*(_closed_loop_param(model, controller, n, setter) for n in names))
+    grids = []
     for n in names:
-        base.append(check_param(model, n, setter) if controller is None
-                    else _closed_loop_param(model, controller, n, setter)[1])
         v = np.asarray(params[n], float).ravel()
         if v.size == 0 or not np.all(np.isfinite(v)):
             raise ValueError(f"params[{n!r}] must be a non-empty sequence of finite numbers")
@@ -236,7 +232,6 @@ def sweep(model, params, *, start=None, period=1, continuation=True, executor=No
     if executor is not None and not isinstance(executor, Executor) and not hasattr(executor, "submit"):
         raise ValueError(f"executor must be a concurrent.futures.Executor, got {type(executor).__name__}")
     tol = DEFAULT_TOLERANCES if tol is None else tol
-    base = tuple(base)
     seed = None
     if continuation:
         if start is None:

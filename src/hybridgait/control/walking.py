@@ -149,8 +149,20 @@ class TwistingWalkingController:
         if not callable(law):
             raise ValueError(f"law must be callable as law(y, dy, w), got {law!r}")
         self.law = law
+        self._derive()
+
+    def _derive(self):
+        """The attributes that follow from model, controller model, outputs and law."""
+        law = self.law
         self.n_states = int(law.n_states(6)) if hasattr(law, "n_states") else 0
         self._scalar_loop = self.scalar_closed_loop()
+
+    def _copy_with(self, **attrs) -> "TwistingWalkingController":
+        """A shallow copy with ``attrs`` replaced and the derived attributes recomputed."""
+        new = copy.copy(self)
+        new.__dict__.update(attrs)
+        new._derive()
+        return new
 
     #: The gait parameters :meth:`with_outputs` can change (fields of :class:`WalkingOutputs`).
     OUTPUT_PARAMETERS = ("step_length", "hip_ratio", "foot_height", "target_offset")
@@ -164,10 +176,8 @@ class TwistingWalkingController:
         if bad:
             raise ValueError(f"with_outputs: {bad[0]!r} is not a gait parameter; allowed: "
                              f"{', '.join(self.OUTPUT_PARAMETERS)}")
-        new = copy.copy(self)
-        new.outputs = dataclasses.replace(self.outputs, **{k: float(v) for k, v in changes.items()})
-        new._scalar_loop = new.scalar_closed_loop()
-        return new
+        return self._copy_with(outputs=dataclasses.replace(self.outputs,
+                                                           **{k: float(v) for k, v in changes.items()}))
 
     def law_parameters(self) -> tuple:
         """Names of the law's scalar parameters that :meth:`with_law_params` can change
@@ -176,8 +186,7 @@ class TwistingWalkingController:
         law = self.law
         if not dataclasses.is_dataclass(law):
             return ()
-        return tuple(f.name for f in dataclasses.fields(law)
-                     if np.size(getattr(law, f.name)) == 1 and np.ndim(getattr(law, f.name)) == 0)
+        return tuple(f.name for f in dataclasses.fields(law) if np.ndim(getattr(law, f.name)) == 0)
 
     def with_law_params(self, **changes) -> "TwistingWalkingController":
         """A copy with scalar parameters of the law changed (:meth:`law_parameters`),
@@ -190,11 +199,7 @@ class TwistingWalkingController:
         if bad:
             raise ValueError(f"with_law_params: {bad[0]!r} is not a scalar parameter of the law "
                              f"{type(self.law).__name__}; allowed: {', '.join(allowed) or 'none'}")
-        new = copy.copy(self)
-        new.law = dataclasses.replace(self.law, **{k: float(v) for k, v in changes.items()})
-        new.n_states = int(new.law.n_states(6)) if hasattr(new.law, "n_states") else 0
-        new._scalar_loop = new.scalar_closed_loop()
-        return new
+        return self._copy_with(law=dataclasses.replace(self.law, **{k: float(v) for k, v in changes.items()}))
 
     def with_plant(self, plant, *, controller_model=None) -> "TwistingWalkingController":
         """A copy of this controller closing the loop of another plant (a ``Biped7``).
@@ -212,10 +217,7 @@ class TwistingWalkingController:
             controller_model = plant if self.controller_model is self.model else self.controller_model
         elif not isinstance(controller_model, Biped7):
             raise ValueError(f"controller_model must be a Biped7, got {type(controller_model).__name__}")
-        new = copy.copy(self)
-        new.model, new.controller_model = plant, controller_model
-        new._scalar_loop = new.scalar_closed_loop()
-        return new
+        return self._copy_with(model=plant, controller_model=controller_model)
 
     def scalar_closed_loop(self, plant=None):
         """The closed loop in Python floats for scalar right-hand sides, or None.

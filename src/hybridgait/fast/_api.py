@@ -237,6 +237,16 @@ def _tolv(tol, t0, limit):
     return np.array([t0, limit, tol.rtol, tol.atol, tol.event, tol.arming])
 
 
+def _to_kernel(b: _Bound, x_phase):
+    """A phase-layout state as the kernels' contiguous ``b.nk``-wide float vector
+    (zero-padded: a narrower phase, or the law states the kernels append)."""
+    if len(x_phase) == b.nk:
+        return np.ascontiguousarray(x_phase, dtype=float)
+    x = np.zeros(b.nk)
+    x[:len(x_phase)] = x_phase
+    return x
+
+
 def run_raw(b: _Bound, x_phase, ph0, steps, tolv, *, want=False, n_rec=0, n_imp=None):
     """One compiled run; returns the result tuple and the buffers (in the kernels'
     layout, ``b.nk`` wide)."""
@@ -247,9 +257,7 @@ def run_raw(b: _Bound, x_phase, ph0, steps, tolv, *, want=False, n_rec=0, n_imp=
             np.empty((n_imp, nk)), np.empty((n_imp, nk)), np.zeros((n_imp, 8)),
             np.empty(n_rec), np.empty((n_rec, nk)), np.empty(n_rec, np.int64), np.empty(nk),
             np.zeros((nk, nk)))
-    x = np.zeros(nk)
-    x[:len(x_phase)] = x_phase
-    out = b.mod.run(b.ptab, b.gtab, x, b.p, ph0, steps, want, tolv, *bufs)
+    out = b.mod.run(b.ptab, b.gtab, _to_kernel(b, x_phase), b.p, ph0, steps, want, tolv, *bufs)
     return out, bufs
 
 
@@ -360,13 +368,8 @@ def _run_packed(model, b, x0, x_phase, ph0, steps, tolv, limit):
     nf, nk = b.nf, b.nk
     per = 6 + 2 * nk + 8
     cap = steps * b.spec.impacts_per_step + 1
-    if len(x_phase) != nk:
-        x = np.zeros(nk)
-        x[:len(x_phase)] = x_phase
-    else:
-        x = np.ascontiguousarray(x_phase, dtype=float)
     out = np.empty(_HEAD + nk + cap * per)
-    b.mod.run_packed(b.ptab, b.gtab, x, b.p, ph0, steps, tolv, 0, out)
+    b.mod.run_packed(b.ptab, b.gtab, _to_kernel(b, x_phase), b.p, ph0, steps, tolv, 0, out)
     status, t_end, ph, done, k_imp, nfev, gi, code = out[:8].tolist()
     status, ph, done, k_imp, nfev, gi, code = (int(v) for v in (status, ph, done, k_imp, nfev, gi, code))
     impacts = _packed_impacts(b, out, min(k_imp, cap))
@@ -438,11 +441,11 @@ def step_map_fast(model, x, *, tol=None, method="DOP853", controller=None, t0=0.
     if b.validate is not None and not check:
         b.validate(x, "x0")
     t0 = float(t0)
+    # _to_kernel inlined for the common case (a full-width contiguous state): this is
+    # the per-map path, where every call and dtype check counts.
     xin = x if b.restrict is None else np.asarray(b.restrict(x), float)
     if len(xin) != b.nk:
-        xz = np.zeros(b.nk)
-        xz[:len(xin)] = xin
-        xin = xz
+        xin = _to_kernel(b, xin)
     elif not xin.flags.c_contiguous:
         xin = np.ascontiguousarray(xin)
     out = np.empty(b.out_size)
@@ -600,10 +603,7 @@ def iter_step_map_batch(model, states, *, params=None, steps=1, keep=1, tol=None
     def task(lo):
         hi = min(N, lo + chunk)
         m = hi - lo
-        X0 = np.zeros((m, nk))
-        for k in range(m):
-            xp = restrict(X[lo + k])
-            X0[k, :len(xp)] = xp
+        X0 = np.array([_to_kernel(b, restrict(X[lo + k])) for k in range(m)]).reshape(m, nk)
         P = np.ascontiguousarray(_param_rows(model, b.p, None if params is None else
                                              {c: np.broadcast_to(np.asarray(v, float), (N,))[lo:hi]
                                               for c, v in params.items()}, m))
@@ -694,8 +694,7 @@ def warm_up(model, controller=None) -> float:
     tolv = _tolv(DEFAULT_TOLERANCES, 0.0, model.max_step_time)
     run_raw(b, xp, ph0, 1, tolv)
     run_raw(b, xp, ph0, 1, tolv, want=True)
-    X0 = np.zeros((1, b.nk))
-    X0[0, :len(xp)] = xp
+    X0 = _to_kernel(b, xp)[None, :]
     b.mod.batch(b.ptab, b.gtab, X0, b.p[None, :].copy(), ph0, 1, tolv, 1,
                 np.empty((1, 1, b.nk)), np.empty((1, 1)), np.empty(1, np.int64),
                 np.empty(1, np.int64), np.empty(1, np.int64))

@@ -68,7 +68,7 @@ _SINGULAR = 1e-8
 _PENETRATION = 1e-3
 _ANKLE, _HIP, _HEEL, _TOE = 12, 6, 13, 14
 #: Offsets in ``p`` (the table above).
-_G1, _G2, _G3, _IMPACT, _FRICTION, _CHECK, _EXACT, _NPHASES, _PHASES = 39, 45, 51, 57, 58, 59, 60, 61, 62
+_G1, _G2, _G3, _IMPACT, _FRICTION, _CHECK, _EXACT, _PHASES = 39, 45, 51, 57, 58, 59, 60, 62
 #: Law code of the super-twisting law, the one with internal states (``x[12:18]``).
 _SUPER = 3.0
 
@@ -221,13 +221,8 @@ def b7_outputs(x, p, y, dy, Jr, br):
     y[4] = x[2]
     y[5] = x[5]
     dy[0] = v5x
-    acc1 = Jr[1, 0] * x[6]
-    acc2 = Jr[2, 0] * x[6]
-    for c in range(1, 6):
-        acc1 += Jr[1, c] * x[6 + c]
-        acc2 += Jr[2, c] * x[6 + c]
-    dy[1] = acc1
-    dy[2] = acc2
+    dy[1] = b7_dot6(Jr[1], 0, x, 6)
+    dy[2] = b7_dot6(Jr[2], 0, x, 6)
     dy[3] = x[7]
     dy[4] = x[8]
     dy[5] = x[11]
