@@ -7,7 +7,7 @@ import pytest
 
 import hybridgait as hg
 from hybridgait.analysis import continue_cycles
-from hybridgait.control import TwistingWalkingController
+from hybridgait.control import PAPER_GAINS, TwistingWalkingController
 
 pytest.importorskip("numba")
 
@@ -145,7 +145,8 @@ def test_branch_in_the_exponent_of_the_finite_time_law(closed_loop):
     """``alpha`` of eq. (20), a scalar parameter of the law (``with_law_params``): each
     point is a cycle of a controller built from scratch with that exponent."""
     robot, ctrl, cycle = closed_loop
-    assert ctrl.law_parameters() == ("alpha", "smoothing")
+    gains = tuple(f"k{j}[{i}]" for j in (1, 2) for i in range(6))
+    assert ctrl.law_parameters() == gains + ("alpha", "smoothing")
     br = continue_cycles(robot, "alpha", start=cycle, stop=0.75, step=0.02, controller=ctrl, tol=TOL,
                          backend="fast", detect=False)
     assert br.success and br.values[-1] == 0.75 and len(br.values) >= 3
@@ -155,7 +156,31 @@ def test_branch_in_the_exponent_of_the_finite_time_law(closed_loop):
     assert np.max(np.abs(br.cycles[-1].state - cycle.state)) > 1e-6
     c2 = ctrl.with_law_params(alpha=0.8)
     assert c2.law.alpha == 0.8 and ctrl.law.alpha == 0.7 and c2.outputs is ctrl.outputs
-    with pytest.raises(ValueError, match="not a scalar parameter of the law FiniteTimeLaw; allowed: alpha"):
+    with pytest.raises(ValueError, match=r"'k1' is not a parameter of the law FiniteTimeLaw \(k1 is "
+                       r"given per output.*allowed: k1\[0\]"):
         ctrl.with_law_params(k1=1.0)
+    with pytest.raises(ValueError, match=r"'k1\[6\]' is not a parameter"):
+        ctrl.with_law_params(**{"k1[6]": 1.0})
     with pytest.raises(ValueError, match="alpha must be in"):
         ctrl.with_law_params(alpha=1.5)
+
+
+def test_branch_in_one_outputs_gain(closed_loop):
+    """A component of a per-output gain (``"k2[3]"``, the gain of eq. 20 on
+    ``y4 = q2``, the support thigh): each point is a cycle of a controller built from
+    scratch with that gain, the other eleven gains the paper's."""
+    robot, ctrl, cycle = closed_loop
+    assert ctrl.law_parameter("k2[3]") == PAPER_GAINS[3]
+    br = continue_cycles(robot, "k2[3]", start=cycle, stop=8.0, step=0.6, controller=ctrl, tol=TOL,
+                         backend="fast", detect=False)
+    assert br.success and br.values[-1] == 8.0 and len(br.values) >= 3
+    for value, c in zip(br.values, br.cycles):
+        k2 = PAPER_GAINS[:3] + (value,) + PAPER_GAINS[4:]
+        assert _residual(robot, TwistingWalkingController(robot, gains=(PAPER_GAINS, k2)), c.state) < 1e-8
+    assert np.max(np.abs(br.cycles[-1].state - cycle.state)) > 1e-6
+    changed = ctrl.with_law_params(**{"k2[3]": 8.0, "k2[5]": 30.0, "alpha": 0.75})
+    np.testing.assert_array_equal(changed.law.k2, (2.5, 2.5, 2.5, 8.0, 2.5, 30.0))
+    np.testing.assert_array_equal(ctrl.law.k2, PAPER_GAINS)  # the original is untouched
+    assert changed.law.alpha == 0.75 and changed.law_parameter("k2[5]") == 30.0
+    with pytest.raises(ValueError, match="k2 must be a positive number"):
+        ctrl.with_law_params(**{"k2[3]": -1.0})

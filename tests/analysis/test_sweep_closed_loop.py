@@ -7,7 +7,7 @@ import pytest
 
 import hybridgait as hg
 from hybridgait.analysis import closed_loop_guess, sweep
-from hybridgait.control import TwistingWalkingController
+from hybridgait.control import PAPER_GAINS, TwistingWalkingController
 
 pytest.importorskip("numba")
 
@@ -85,11 +85,14 @@ def test_a_sweep_in_the_commanded_step_length_resumes(tmp_path):
     assert again.equals(first) and path.read_text().count("\n") == 2
 
 
-def test_a_sweep_in_the_laws_exponent():
-    """``alpha`` of eq. (20), a scalar parameter of the law (``with_law_params``)."""
-    df = sweep(ROBOT, {"alpha": [0.7, 0.72]}, controller=CTRL, tol=TOL, backend="fast",
-               executor=ThreadPoolExecutor(1), progress=False)
-    assert df["exists"].all() and list(df["alpha"]) == [0.7, 0.72]
+def test_a_sweep_in_the_laws_exponent_and_one_outputs_gain():
+    """``alpha`` of eq. (20), a scalar parameter of the law, and ``k1[5]``, one
+    component of a per-output gain (both through ``with_law_params``)."""
+    df = sweep(ROBOT, {"alpha": [0.7, 0.72], "k1[5]": [25.0, 30.0]}, controller=CTRL, tol=TOL,
+               backend="fast", executor=ThreadPoolExecutor(1), progress=False)
+    assert df["exists"].all() and list(df["alpha"]) == [0.7, 0.7, 0.72, 0.72]
+    assert list(df["k1[5]"]) == [25.0, 30.0, 25.0, 30.0]
     for _, row in df.iterrows():
-        ctrl = TwistingWalkingController(ROBOT, alpha=row["alpha"])
+        k1 = PAPER_GAINS[:5] + (row["k1[5]"],)
+        ctrl = TwistingWalkingController(ROBOT, alpha=row["alpha"], gains=(k1, PAPER_GAINS))
         assert _residual(ROBOT, ctrl, row[STATE].to_numpy(float)) < 1e-8

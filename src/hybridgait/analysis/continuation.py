@@ -76,8 +76,8 @@ def check_param(model, param, setter=None):
 
 def _closed_loop_param(model, controller, param, setter):
     """``(kind, value)`` of the closed loop's parameter ``param``: ``"gait"`` for a gait
-    parameter of the controller (``OUTPUT_PARAMETERS``), ``"law"`` for a scalar
-    parameter of its law (``law_parameters()``, e.g. ``alpha``), ``"model"`` for a
+    parameter of the controller (``OUTPUT_PARAMETERS``), ``"law"`` for a parameter of
+    its law (``law_parameters()``, e.g. ``alpha`` or ``k2[5]``), ``"model"`` for a
     parameter of the plant (the controller follows it, ``with_plant``); ValueError
     otherwise."""
     allowed = getattr(controller, "OUTPUT_PARAMETERS", None)
@@ -90,13 +90,13 @@ def _closed_loop_param(model, controller, param, setter):
                              "controller, changed without a setter")
         if param in allowed:
             return "gait", float(getattr(controller.outputs, param))
-        return "law", float(getattr(controller.law, param))
+        return "law", controller.law_parameter(param)
     try:
         return "model", check_param(model, param, setter)
     except ValueError:
         names = [f.name for f in dataclasses.fields(model)] if dataclasses.is_dataclass(model) else []
         raise ValueError(f"with a controller, param must be one of its gait parameters {list(allowed)}, "
-                         f"a scalar parameter of its law {list(law)} or a parameter of the plant "
+                         f"a parameter of its law {list(law)} or a parameter of the plant "
                          f"{names}, got {param!r}") from None
 
 
@@ -452,8 +452,9 @@ def continue_cycles(model, param, *, start, stop, method="pseudo-arclength", ste
         Close the 7-link biped's loop with it (``start`` a cycle of the closed loop).
         ``param`` is then one of its gait parameters (``step_length``, ``hip_ratio``,
         ``foot_height``, ``target_offset``), changed by ``controller.with_outputs``; a
-        scalar parameter of its law (``controller.law_parameters()``, e.g. ``alpha``
-        of eq. 20), changed by ``controller.with_law_params``; or a parameter of the
+        parameter of its law (``controller.law_parameters()``, e.g. ``alpha`` of
+        eq. 20, or ``k2[5]``, one output's component of a per-output gain), changed by
+        ``controller.with_law_params``; or a parameter of the
         plant (``m3``, ``l1``, ...; with ``setter`` if given), closed by
         ``controller.with_plant``: an exact-model controller follows the plant, a
         controller with its own ``controller_model`` keeps it.

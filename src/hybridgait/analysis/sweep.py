@@ -12,7 +12,7 @@ tables.  With ``continuation=False`` every point is its own task, started from
 ``model.default_guess()``.
 
 With a ``controller`` (the 7-link biped's closed loop) a swept name is a gait parameter
-of the controller, a scalar parameter of its law (``alpha``, ...) or a parameter of the
+of the controller, a parameter of its law (``alpha``, ``k2[5]``, ...) or a parameter of the
 plant, as in :func:`~hybridgait.analysis.continue_cycles`: the controller at a grid
 point is ``controller.with_plant(plant).with_outputs(...).with_law_params(...)`` (an
 exact-model controller follows the plant, one with its own model keeps it), and a
@@ -198,7 +198,8 @@ def sweep(model, params, *, start=None, period=1, continuation=True, executor=No
     controller : TwistingWalkingController, optional
         Close the 7-link biped's loop: each swept name is then a gait parameter of the
         controller (``step_length``, ``hip_ratio``, ``foot_height``, ``target_offset``),
-        a scalar parameter of its law (``controller.law_parameters()``) or a parameter
+        a parameter of its law (``controller.law_parameters()``: ``alpha``, ``k2[5]``...)
+        or a parameter
         of the plant (with ``setter`` if given), see the module
         docstring; ``start`` a cycle of the closed loop (default: Newton from
         :func:`closed_loop_guess`).  The controller is sent to the workers (it pickles

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import copy
 import dataclasses
+import re
 from typing import Callable, NamedTuple
 
 import numpy as np
@@ -180,26 +181,65 @@ class TwistingWalkingController:
                                                            **{k: float(v) for k, v in changes.items()}))
 
     def law_parameters(self) -> tuple:
-        """Names of the law's scalar parameters that :meth:`with_law_params` can change
-        (fields of a dataclass law holding one number, e.g. ``alpha`` and ``smoothing``
-        of :class:`FiniteTimeLaw`, or a gain given as one value for every output)."""
+        """Names of the law's parameters that :meth:`with_law_params` can change.
+
+        Each field of a dataclass law holding one number (``alpha`` and ``smoothing`` of
+        :class:`FiniteTimeLaw`, or a gain given as one value for every output), and each
+        component ``"name[i]"`` of a gain given per output, ``i`` the output's index from
+        0 (``"k2[5]"``: the gain on ``y6 = q6``, the swing foot's angle, with the paper's
+        gains; the outputs are listed in :mod:`hybridgait.control.outputs`).
+        """
         law = self.law
         if not dataclasses.is_dataclass(law):
             return ()
-        return tuple(f.name for f in dataclasses.fields(law) if np.ndim(getattr(law, f.name)) == 0)
+        names = []
+        for f in dataclasses.fields(law):
+            value = getattr(law, f.name)
+            if np.ndim(value) == 0:
+                names.append(f.name)
+            elif np.ndim(value) == 1:
+                names.extend(f"{f.name}[{i}]" for i in range(np.size(value)))
+        return tuple(names)
+
+    def law_parameter(self, name) -> float:
+        """The value of one of :meth:`law_parameters` (``"alpha"``, ``"k2[5]"``...)."""
+        self._check_law_names((name,))
+        field, index = _law_field(name)
+        value = getattr(self.law, field)
+        return float(value if index is None else value[index])
+
+    def _check_law_names(self, names):
+        allowed = self.law_parameters()
+        bad = sorted(set(names) - set(allowed))
+        if bad:
+            hint = ""
+            if f"{bad[0]}[0]" in allowed:
+                hint = f" ({bad[0]} is given per output: change its components {bad[0]}[i])"
+            raise ValueError(f"{bad[0]!r} is not a parameter of the law {type(self.law).__name__}"
+                             f"{hint}; allowed: {', '.join(allowed) or 'none'}")
 
     def with_law_params(self, **changes) -> "TwistingWalkingController":
-        """A copy with scalar parameters of the law changed (:meth:`law_parameters`),
-        the law rebuilt by ``dataclasses.replace`` (so its checks run).  Plant, controller
-        model and outputs are shared.  Used by :func:`hybridgait.analysis.continue_cycles`
-        and :func:`hybridgait.analysis.sweep` to follow a gait in, e.g., the exponent
-        ``alpha`` of eq. (20)."""
-        allowed = self.law_parameters()
-        bad = sorted(set(changes) - set(allowed))
-        if bad:
-            raise ValueError(f"with_law_params: {bad[0]!r} is not a scalar parameter of the law "
-                             f"{type(self.law).__name__}; allowed: {', '.join(allowed) or 'none'}")
-        return self._copy_with(law=dataclasses.replace(self.law, **{k: float(v) for k, v in changes.items()}))
+        """A copy with parameters of the law changed (:meth:`law_parameters`), the law
+        rebuilt by ``dataclasses.replace`` (so its checks run).  A component of a
+        per-output gain is passed by its name, ``with_law_params(**{"k2[5]": 30.0})``;
+        the other components keep their values.  Plant, controller model and outputs are
+        shared.  Used by :func:`hybridgait.analysis.continue_cycles` and
+        :func:`hybridgait.analysis.sweep` to follow a gait in, e.g., the exponent
+        ``alpha`` of eq. (20) or one output's gain."""
+        try:
+            self._check_law_names(changes)
+        except ValueError as e:
+            raise ValueError(f"with_law_params: {e}") from None
+        fields = {}
+        for name, v in changes.items():
+            field, index = _law_field(name)
+            if index is None:
+                fields[field] = float(v)
+            else:
+                if field not in fields:
+                    fields[field] = np.array(getattr(self.law, field), float)
+                fields[field][index] = float(v)
+        return self._copy_with(law=dataclasses.replace(self.law, **fields))
 
     def with_plant(self, plant, *, controller_model=None) -> "TwistingWalkingController":
         """A copy of this controller closing the loop of another plant (a ``Biped7``).
@@ -353,3 +393,9 @@ class TwistingWalkingController:
         o = self.outputs
         q = self.model.double_support_pose(o.step_length, o.hip_ratio)
         return relabel(np.concatenate([q, np.zeros(6)]))
+
+
+def _law_field(name):
+    """``("k2", 5)`` for ``"k2[5]"``, ``("alpha", None)`` for ``"alpha"``."""
+    m = re.fullmatch(r"(\w+)\[(\d+)\]", name)
+    return (name, None) if m is None else (m.group(1), int(m.group(2)))
