@@ -67,6 +67,49 @@ def test_continue_and_sweep(tmp_path):
     assert (tmp_path / "t.csv").read_text().startswith("gamma,")
 
 
+def test_backend_option_gives_the_reference_numbers(capsys):
+    pytest.importorskip("numba")
+    docs = []
+    for backend in ("scipy", "fast"):
+        assert cli.main(["cycle", "kneed", "--json", "--backend", backend]) == 0
+        docs.append(json.loads(capsys.readouterr().out)["cycle"])
+    ref, fast = docs
+    assert fast["success"] and fast["step_time"] == pytest.approx(ref["step_time"], rel=1e-8)
+    np.testing.assert_allclose(list(fast["state"].values()), list(ref["state"].values()), atol=1e-8)
+
+
+def test_closed_loop_continue_and_sweep_of_the_biped(capsys):
+    """biped7 on the command line is the closed loop of the default twisting controller:
+    ``--param`` / ``--grid`` may name the controller's gait and law parameters, and the
+    numbers are those of the Python API."""
+    pytest.importorskip("numba")
+    from hybridgait.analysis import closed_loop_guess, continue_cycles
+    from hybridgait.control import PAPER_GAINS, TwistingWalkingController
+
+    opts = ["--backend", "fast", "--rtol", "1e-9", "--newton", "1e-7", "--json", "--no-progress"]
+    assert cli.main(["continue", "biped7", "--param", "k2[3]", "--to", "7.0", "--step", "0.5", *opts]) == 0
+    doc = json.loads(capsys.readouterr().out)
+    assert doc["param"] == "k2[3]" and doc["status"] == "reached_stop"
+    assert doc["points"][-1]["value"] == 7.0 and all(p["stable"] for p in doc["points"])
+    robot, tol = hg.Biped7(), hg.Tolerances(rtol=1e-9, atol=1e-10, newton=1e-7)  # as the CLI sets them
+    ctrl = TwistingWalkingController(robot)
+    start = hg.find_limit_cycle(robot, closed_loop_guess(robot, ctrl, tol=tol, backend="fast"),
+                                controller=ctrl, tol=tol, backend="fast")
+    br = continue_cycles(robot, "k2[3]", start=start, stop=7.0, step=0.5, controller=ctrl, tol=tol,
+                         backend="fast", progress=False)
+    assert [p["value"] for p in doc["points"]] == pytest.approx(list(br.values), abs=1e-12)
+    assert doc["points"][-1]["step_time"] == pytest.approx(br.cycles[-1].step_time, rel=1e-9)
+
+    assert cli.main(["sweep", "biped7", "--grid", "alpha=0.7,0.72", *opts]) == 0
+    rows = json.loads(capsys.readouterr().out)["rows"]
+    assert [r["alpha"] for r in rows] == [0.7, 0.72] and all(r["exists"] for r in rows)
+    for r in rows:
+        c = TwistingWalkingController(robot, alpha=r["alpha"], gains=(PAPER_GAINS, PAPER_GAINS))
+        x = np.array([r[n] for n in robot.state_names])
+        step = hg.step_map(robot, x, controller=c, tol=tol, backend="fast")
+        assert np.max(np.abs(step.state - x)) < 1e-8
+
+
 def test_models_and_show(tmp_path):
     rc, out, err = run("models", "--json")
     assert rc == 0, err
@@ -115,6 +158,9 @@ def test_save_to_hdf5(tmp_path):
     (["simulate", "compass", "--x0", "1,2"], "x0 must have shape (4,)"),
     (["continue", "compass", "--param", "gamma"], "--to"),
     (["continue", "compass", "--param", "zeta", "--to", "1"], "--param must be a parameter"),
+    (["continue", "biped7", "--param", "zeta", "--to", "1"],
+     "--param must be a parameter of biped7 or of its controller: step_length, hip_ratio"),
+    (["cycle", "compass", "--backend", "numba"], "invalid choice: 'numba'"),
     (["sweep", "simplest", "--grid", "gamma=1:2"], "--grid must be"),
     (["show", "missing.json"], "no such file"),
     (["frobnicate"], "invalid choice"),

@@ -238,7 +238,7 @@ def cmd_cycle(args, extra):
     ctrl = _controller(model)
     tol = _tolerances(args)
     cycle = hg.find_limit_cycle(model, _start_state(model, ctrl), period=args.period, tol=tol,
-                                controller=ctrl)
+                                controller=ctrl, backend=args.backend)
     if args.save:
         hg.save(cycle, args.save)
     if args.plot and cycle.success and ctrl is None:
@@ -346,22 +346,31 @@ def cmd_continue(args, extra):
     _check_out(args.save, _RESULT_SUFFIXES, "--save")
     _check_out(args.plot, _figure_suffixes(), "--plot")
     model = build_model(args.model, extra)
-    if _controller(model) is not None:
-        raise CliError(f"continuation of the closed-loop {args.model} is not supported by the "
-                       "command line (use hybridgait.analysis.continue_cycles in Python)")
+    ctrl = _controller(model)
     names = [f.name for f in _fields(type(model))]
+    if ctrl is not None:
+        # The closed loop: gait and law parameters of the controller, or the plant's.
+        names = list(ctrl.OUTPUT_PARAMETERS) + list(ctrl.law_parameters()) + names
     if args.param not in names:
-        raise CliError(f"--param must be a parameter of {args.model}: {', '.join(names)}; "
-                       f"got {args.param!r}")
+        raise CliError(f"--param must be a parameter of {args.model}"
+                       + (" or of its controller" if ctrl is not None else "")
+                       + f": {', '.join(names)}; got {args.param!r}")
     tol = _tolerances(args)
-    start = hg.find_limit_cycle(model, period=args.period, tol=tol)
+    if ctrl is None:
+        start = hg.find_limit_cycle(model, period=args.period, tol=tol, backend=args.backend)
+    else:
+        from .analysis import closed_loop_guess
+
+        x0 = closed_loop_guess(model, ctrl, tol=tol, backend=args.backend)
+        start = hg.find_limit_cycle(model, x0, period=args.period, tol=tol, controller=ctrl,
+                                    backend=args.backend)
     if not start.success:
         print(f"hybridgait: error: no cycle at the start value: {start.message}", file=sys.stderr)
         return 1
     try:
         branch = continue_cycles(model, args.param, start=start, stop=args.to, step=args.step,
                                  max_points=args.max_points, tol=tol, method=args.method,
-                                 progress=not args.no_progress)
+                                 progress=not args.no_progress, backend=args.backend, controller=ctrl)
     except ValueError as exc:
         raise CliError(str(exc)) from None
     if args.save:
@@ -412,8 +421,6 @@ def cmd_sweep(args, extra):
     if not args.grid or len(args.grid) > 2:
         raise CliError("give one or two --grid NAME=START:STOP:NUM options")
     model = build_model(args.model, extra)
-    if _controller(model) is not None:
-        raise CliError(f"sweeps of the closed-loop {args.model} are not supported by the command line")
     grids = dict(_grid(g) for g in args.grid)
     if len(grids) != len(args.grid):
         raise CliError("each --grid parameter may be given once")
@@ -426,7 +433,8 @@ def cmd_sweep(args, extra):
     executor = ThreadPoolExecutor(1) if args.workers == 1 else None
     try:
         table = sweep(model, grids, period=args.period, tol=_tolerances(args), executor=executor,
-                      max_workers=args.workers, progress=not args.no_progress)
+                      max_workers=args.workers, progress=not args.no_progress, backend=args.backend,
+                      controller=_controller(model))
     except ValueError as exc:
         raise CliError(str(exc)) from None
     finally:
@@ -486,8 +494,13 @@ def _parser():
     sp.add_argument("--json", action="store_true")
     sp.set_defaults(func=cmd_models)
 
+    def backend(sp):
+        sp.add_argument("--backend", choices=("scipy", "fast"), default="scipy",
+                        help="'fast': the compiled backend (needs the fast extra, numba)")
+
     sp = sub.add_parser("cycle", help="find a periodic gait and its multipliers")
     common(sp)
+    backend(sp)
     sp.add_argument("--period", type=int, default=1, help="steps per cycle")
     sp.add_argument("--save", help="write the cycle (.json, .npz or .h5)")
     sp.add_argument("--plot", help="figure of the cycle (.png, .pdf, .svg)")
@@ -511,7 +524,9 @@ def _parser():
 
     sp = sub.add_parser("continue", help="continue a gait in one parameter, detect bifurcations")
     common(sp)
-    sp.add_argument("--param", required=True, help="the parameter to vary")
+    backend(sp)
+    sp.add_argument("--param", required=True,
+                    help="the parameter to vary (biped7: also the controller's, e.g. step_length, alpha, k2[3])")
     sp.add_argument("--to", type=float, required=True, help="value to continue to")
     sp.add_argument("--step", type=float, default=None, help="initial step")
     sp.add_argument("--max-points", type=int, default=200, dest="max_points")
@@ -525,6 +540,7 @@ def _parser():
 
     sp = sub.add_parser("sweep", help="existence and stability over a 1-D or 2-D parameter grid")
     common(sp)
+    backend(sp)
     sp.add_argument("--grid", action="append", metavar="NAME=START:STOP:NUM",
                     help="a swept parameter (once or twice)")
     sp.add_argument("--period", type=int, default=1)
