@@ -21,12 +21,15 @@ from pathlib import Path
 HERE = Path(__file__).resolve().parent
 OUT = HERE / "equations"
 
-TITLES = {"compass_gait": "compass gait", "simplest_walker": "simplest walker",
+TITLES = {"compass_gait": "compass gait", "asymmetric_compass_gait": "asymmetric compass gait",
+          "simplest_walker": "simplest walker",
           "rimless_wheel": "rimless wheel", "kneed_walker": "kneed walker", "biped7": "7-link biped"}
 
 #: model -> list of (section title, builder function, arguments)
 SYSTEMS = {
     "compass_gait": [("Swing phase", "system", ())],
+    "asymmetric_compass_gait": [("Swing phase, legs by role (stance leg m_st at a_st, swing leg m_sw at a_sw)",
+                                 "system", ())],
     "rimless_wheel": [("Rolling on one spoke", "system", ())],
     "kneed_walker": [("Unlocked knee, segmented stance leg (the default)", "unlocked_system", ("segmented",)),
                      ("Locked knee, segmented stance leg", "locked_system", ("segmented",)),

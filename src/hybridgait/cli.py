@@ -26,13 +26,15 @@ __all__ = ["main", "MODELS"]
 
 #: Command-line model names -> class names exported by :mod:`hybridgait`.
 MODELS = {"compass": "CompassGait", "simplest": "SimplestWalker", "rimless": "RimlessWheel",
-          "kneed": "KneedWalker", "biped7": "Biped7"}
+          "kneed": "KneedWalker", "biped7": "Biped7", "asymmetric": "AsymmetricCompassGait"}
 
 
 #: Unit of each model parameter, by class name ("1": dimensionless; "": an option, not a
 #: quantity).  ``hybridgait models`` prints them; tests check every parameter has one.
 PARAM_UNITS = {
     "CompassGait": {"mH": "kg", "m": "kg", "a": "m", "b": "m", "gamma": "rad", "g": "m/s^2"},
+    "AsymmetricCompassGait": {"mH": "kg", "m1": "kg", "a1": "m", "m2": "kg", "a2": "m", "l": "m",
+                              "gamma": "rad", "g": "m/s^2"},
     "SimplestWalker": {"gamma": "rad"},
     "RimlessWheel": {"alpha": "rad", "l": "m", "gamma": "rad", "m": "kg", "I": "kg m^2",
                      "g": "m/s^2"},
@@ -306,7 +308,7 @@ def cmd_simulate(args, extra):
     payload = {"model": _model_json(args.model, model), "status": traj.status,
                "message": traj.message, "steps": traj.steps, "t_end": _num(traj.t[-1]),
                "heel_strikes": [_num(i.t) for i in strikes],
-               "step_lengths": [_num(model.step_length(i.state_minus)) for i in strikes],
+               "step_lengths": [_num(model.step_length(i.state_minus)) for i in traj.footfalls],
                "final_state": dict(zip(traj.state_names, map(_num, traj.x[-1]))),
                "files": {k: v for k, v in (("save", args.save), ("plot", args.plot),
                                             ("animate", args.animate)) if v}}

@@ -8,6 +8,7 @@ import pytest
 import sympy as sp
 
 from hybridgait.symbolic import generate
+from hybridgait.symbolic.builders import asymmetric_compass_gait as acg_builder
 from hybridgait.symbolic.builders import compass_gait as cg_builder
 from hybridgait.symbolic.builders import rimless_wheel as rw_builder
 from hybridgait.symbolic.builders import simplest_walker as sw_builder
@@ -58,6 +59,7 @@ def _fresh(system, params):
     (cg_builder, "compass_gait", (10.0, 5.0, 0.5, 0.5, 9.81, 0.05)),
     (cg_builder, "compass_gait", (3.0, 1.5, 0.3, 0.7, 9.0, -0.1)),
     (rw_builder, "rimless_wheel", (2.0, 0.3, 1.2, 9.81, 0.08, 0.4)),
+    (acg_builder, "asymmetric_compass_gait", (10.0, 5.0, 0.4, 7.0, 0.65, 1.1, 9.81, 0.05)),
 ])
 def test_generated_equals_fresh_derivation(builder, name, params):
     system = builder.system()
@@ -83,6 +85,7 @@ def test_generated_equals_fresh_derivation(builder, name, params):
     ("compass_gait", (10.0, 5.0, 0.5, 0.5, 9.81, 0.05), 2),
     ("simplest_walker", (0.009,), 2),
     ("rimless_wheel", (1.0, 0.2, 1.0, 9.81, 0.08, 0.4), 1),
+    ("asymmetric_compass_gait", (10.0, 5.0, 0.4, 7.0, 0.65, 1.1, 9.81, 0.05), 2),
 ])
 def test_rhs_jacobian_matches_finite_differences(name, params, n):
     gen = _module(name)

@@ -177,7 +177,10 @@ def bifurcation_diagram(model, param, values, *, x0=None, transient=100, record=
             continue
         times = np.array([0.0] + [h.t for h in hs]) + 0.0
         T = np.diff(times)[transient:]
-        L = np.array([m.step_length(h.state_minus) for h in hs])[transient:]
+        L = np.zeros(len(hs))
+        for i in traj.footfalls:  # one per step, or several for a stride map
+            L[i.step] += m.step_length(i.state_minus)
+        L = L[transient:]
         X = np.array([h.state_plus for h in hs])
         starts = np.vstack([x[None, :], X[:-1]])[transient:]
         out["T"].append(T)

@@ -167,6 +167,7 @@ def step_jacobian(model, x, *, seed=None, tol=None, method="DOP853", controller=
     xp = ph.from_full(x)
     Phi = fd_jacobian(ph.from_full, x) @ seed if ph.restrict is not None else seed.copy()
     t, nfev, limit = float(t0), 0, model.max_step_time
+    length = 0.0  # advanced by the footfalls inside the step (a stride's first heel strike)
 
     def fail(status, message):
         return StepJacobian(False, status, message, np.full(n, np.nan), np.full((n, ncol), np.nan),
@@ -201,11 +202,12 @@ def step_jacobian(model, x, *, seed=None, tol=None, method="DOP853", controller=
         DR = _reset_jacobian(tr, te, xm)
         x_plus = np.asarray(reset.state, float)
         dT = -(gx @ Phi) / gdot
+        if tr.footfall:
+            length += float(model.step_length(ph.to_full(xm)))
         if tr.ends_step:
             Phi_plus = DR @ (Phi + np.outer(fm, dT))
             E = fd_jacobian(target.to_full, x_plus) if target.embed is not None else np.eye(n)
             x_full = target.to_full(x_plus)
-            length = float(model.step_length(ph.to_full(xm)))
             return StepJacobian(True, "completed", "1 step(s) completed", x_full, E @ Phi_plus,
                                 te - t0, dT, length, nfev)
         fp = np.asarray(target.rhs(te, x_plus), float)

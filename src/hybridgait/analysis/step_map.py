@@ -8,7 +8,7 @@ import numpy as np
 from ..hybrid.simulate import simulate
 from ..hybrid.tolerances import DEFAULT_TOLERANCES
 
-__all__ = ["StepResult", "step_map"]
+__all__ = ["StepResult", "step_map", "map_length"]
 
 
 @dataclass(frozen=True)
@@ -25,7 +25,10 @@ class StepResult:
     step_time : float
         Time from the start of the step to its ending impact (model time units).
     step_length : float
-        Distance along the slope between the feet at that impact (model length units).
+        Distance along the slope between the feet at that impact (model length units);
+        for a map spanning several footfalls (a stride of
+        :class:`~hybridgait.models.AsymmetricCompassGait`), the sum of their step
+        lengths, so that ``speed`` is the walking speed.
     impacts : tuple of Impact
     nfev : int
     """
@@ -79,4 +82,11 @@ def step_map(model, x, *, tol=None, method="DOP853", controller=None, backend="s
                           traj.impacts, traj.nfev)
     last = traj.heel_strikes[-1]
     return StepResult(True, "completed", traj.message, last.state_plus, last.t - t0,
-                      float(model.step_length(last.state_minus)), traj.impacts, traj.nfev)
+                      map_length(model, traj.impacts), traj.impacts, traj.nfev)
+
+
+def map_length(model, impacts) -> float:
+    """Distance the walker advances in one map: the step length of its footfall (the
+    sum over its footfalls for a map that spans several, e.g. a stride)."""
+    lengths = [float(model.step_length(i.state_minus)) for i in impacts if i.footfall]
+    return lengths[0] if len(lengths) == 1 else float(sum(lengths))

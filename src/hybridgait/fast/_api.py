@@ -157,6 +157,9 @@ def _guard_table(hs, names):
                 tr = hs.transition_for(ph, g.name)
                 tab[a, 3, i] = names.index(tr.target)
                 tab[a, 4, i] = tr.ends_step
+                if tr.footfall != tr.ends_step:  # the kernels measure one footfall per step
+                    raise ValueError("backend='fast' compiles one footfall per step (the step-ending "
+                                     f"impact); {ph!r} -> {tr.target!r} is not: use backend='scipy'")
     return tab
 
 
@@ -396,7 +399,7 @@ def _packed_impacts(b, out, count):
                                target=phase_names[int(tgt)], state_minus=out[a:a + nf],
                                state_plus=out[a + nk:a + nk + nf],
                                impulse=out[a + 2 * nk:a + 2 * nk + _impulse_dim(b, src, kind)],
-                               step=int(step), ends_step=ends != 0))
+                               step=int(step), ends_step=ends != 0, footfall=ends != 0))
         o += per
     return tuple(impacts)
 

@@ -127,6 +127,11 @@ class Transition:
     ``reset(t, x) -> ResetResult`` takes the pre-impact state in the source layout
     and returns the post-impact state in the target layout.  ``ends_step`` marks
     the transition that closes a step (heel strike): the Poincaré section.
+    ``footfall`` marks a transition that puts a foot down, moving the stance foot
+    by ``model.step_length`` (default: the same as ``ends_step``); it differs only
+    for a walker whose step map spans several footfalls, such as a stride of the
+    asymmetric compass gait, whose first heel strike is a footfall that does not
+    end the step.
 
     ``reset_jacobian(t, x) -> (target dim, source dim) array``, optional, is the
     derivative of ``reset(t, x).state`` with respect to the pre-impact state (the
@@ -140,6 +145,11 @@ class Transition:
     reset: Callable
     ends_step: bool = False
     reset_jacobian: Optional[Callable] = None
+    footfall: Optional[bool] = None
+
+    def __post_init__(self):
+        if self.footfall is None:
+            object.__setattr__(self, "footfall", bool(self.ends_step))
 
 
 @dataclass(frozen=True)

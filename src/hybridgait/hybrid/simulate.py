@@ -146,7 +146,7 @@ def simulate(model, x0, *, steps=1, tol: Tolerances | None = None, method="DOP85
         target = hs.phases[tr.target]
         impacts.append(Impact(res.t_end, g.name, name, tr.target, ph.to_full(res.x_end),
                               target.to_full(reset.state), np.asarray(reset.impulse, float),
-                              done, tr.ends_step))
+                              done, tr.ends_step, tr.footfall))
         if record:
             ts.append(res.t_end)
             xs.append(target.to_full(reset.state))

@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Optional
 
 import numpy as np
 
@@ -31,6 +32,10 @@ class Impact:
         Index of the step the impact belongs to (0-based).
     ends_step : bool
         True for the impact that closes a step.
+    footfall : bool
+        True for an impact that puts a foot down and moves the stance foot (by
+        ``model.step_length(state_minus)``); by default the same as ``ends_step``
+        (see :class:`~hybridgait.hybrid.Transition`).
     """
 
     t: float
@@ -42,6 +47,11 @@ class Impact:
     impulse: np.ndarray
     step: int
     ends_step: bool
+    footfall: Optional[bool] = None
+
+    def __post_init__(self):
+        if self.footfall is None:
+            object.__setattr__(self, "footfall", bool(self.ends_step))
 
 
 @dataclass(frozen=True)
@@ -77,6 +87,12 @@ class Trajectory:
     def heel_strikes(self) -> tuple:
         """The step-ending impacts."""
         return tuple(i for i in self.impacts if i.ends_step)
+
+    @property
+    def footfalls(self) -> tuple:
+        """The impacts that put a foot down (``Impact.footfall``): the heel strikes,
+        and for a walker whose step spans several footfalls the ones inside a step."""
+        return tuple(i for i in self.impacts if i.footfall)
 
     def __getitem__(self, name):
         """Column of a state variable by name, e.g. ``traj["th_st"]``."""

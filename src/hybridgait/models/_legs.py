@@ -10,7 +10,8 @@ import math
 
 import numpy as np
 
-from ..hybrid import Guard, HybridSystem, Phase, Section, Transition
+from ..hybrid import Guard, HybridSystem, Phase, ResetResult, Section, Transition
+from ..hybrid.impacts import plastic_impact, plastic_impact_jacobian
 from .base import Walker
 
 STATE = ("th_st", "th_sw", "dth_st", "dth_sw")
@@ -74,6 +75,49 @@ def validate_state(model, x, name="x0"):
 def relabel(x):
     """Swap stance and swing legs; applying it twice is the identity."""
     return np.array([x[1], x[0], x[3], x[2]])
+
+
+def plastic_heel_strike(gen, p, x_minus) -> ResetResult:
+    """Plastic impact of the swing foot, then relabelling of the legs, for a generated
+    module ``gen`` with ``impact_heel`` (floating-base mass matrix and swing-foot
+    Jacobian, the compass-gait layout) at parameters ``p``.
+
+    The floating-base impact equations are solved with the old stance foot free; the
+    trailing foot must then leave the ground (positive normal velocity) and the
+    impulse must push (positive normal component).
+    """
+    q = [float(x_minus[0]), float(x_minus[1])]
+    out = gen.impact_heel(q, p)
+    Me = np.array(out[:16]).reshape(4, 4)
+    J = np.array(out[16:]).reshape(2, 4)
+    dq = np.array([x_minus[2], x_minus[3], 0.0, 0.0])
+    dq_plus, impulse = plastic_impact(Me, J, dq)
+    post = relabel(np.array([q[0], q[1], dq_plus[0], dq_plus[1]]))
+    ok, reason = True, ""
+    if impulse[1] <= 0:
+        ok, reason = False, "heel-strike impulse would pull the foot into the ground"
+    elif dq_plus[3] < 0:
+        ok, reason = False, "trailing foot does not leave the ground after heel strike"
+    return ResetResult(post, impulse, ok, reason)
+
+
+def plastic_heel_strike_jacobian(gen, p, x_minus) -> np.ndarray:
+    """``d x+ / d x-`` (4 x 4) of :func:`plastic_heel_strike`, from the generated
+    derivatives of the impact matrices (``impact_heel_dq``; the KKT solve differentiated)."""
+    q = [float(x_minus[0]), float(x_minus[1])]
+    out = gen.impact_heel(q, p)
+    Me = np.array(out[:16]).reshape(4, 4)
+    J = np.array(out[16:]).reshape(2, 4)
+    D = np.array(gen.impact_heel_dq(q, p)).reshape(24, 2)
+    dMe = D[:16].T.reshape(2, 4, 4)
+    dJ = D[16:].T.reshape(2, 2, 4)
+    dq = np.array([x_minus[2], x_minus[3], 0.0, 0.0])
+    d_q, d_dq = plastic_impact_jacobian(Me, J, dMe, dJ, dq, nv=2)
+    pre = np.zeros((4, 4))  # (q, dq+) before relabelling, w.r.t. (q-, dq-)
+    pre[0, 0] = pre[1, 1] = 1.0
+    pre[2:, :2] = d_q[:2]
+    pre[2:, 2:] = d_dq[:2]
+    return pre[[1, 0, 3, 2]]
 
 
 class PointFootWalker(Walker):

@@ -7,7 +7,6 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..hybrid import ResetResult
-from ..hybrid.impacts import plastic_impact, plastic_impact_jacobian
 from . import _legs
 from ._generated import compass_gait as gen
 from .base import check_positive, check_slope
@@ -100,37 +99,12 @@ class CompassGait(_legs.PointFootWalker):
         free; the trailing foot must then leave the ground (positive normal
         velocity) and the impulse must push (positive normal component).
         """
-        q = [float(x_minus[0]), float(x_minus[1])]
-        out = gen.impact_heel(q, self.p)
-        Me = np.array(out[:16]).reshape(4, 4)
-        J = np.array(out[16:]).reshape(2, 4)
-        dq = np.array([x_minus[2], x_minus[3], 0.0, 0.0])
-        dq_plus, impulse = plastic_impact(Me, J, dq)
-        post = _legs.relabel(np.array([q[0], q[1], dq_plus[0], dq_plus[1]]))
-        ok, reason = True, ""
-        if impulse[1] <= 0:
-            ok, reason = False, "heel-strike impulse would pull the foot into the ground"
-        elif dq_plus[3] < 0:
-            ok, reason = False, "trailing foot does not leave the ground after heel strike"
-        return ResetResult(post, impulse, ok, reason)
+        return _legs.plastic_heel_strike(gen, self.p, x_minus)
 
     def heel_strike_jacobian(self, x_minus) -> np.ndarray:
         """``d x+ / d x-`` (4 x 4) of :meth:`heel_strike`, from the generated
         derivatives of the impact matrices (the KKT solve differentiated)."""
-        q = [float(x_minus[0]), float(x_minus[1])]
-        out = gen.impact_heel(q, self.p)
-        Me = np.array(out[:16]).reshape(4, 4)
-        J = np.array(out[16:]).reshape(2, 4)
-        D = np.array(gen.impact_heel_dq(q, self.p)).reshape(24, 2)
-        dMe = D[:16].T.reshape(2, 4, 4)
-        dJ = D[16:].T.reshape(2, 2, 4)
-        dq = np.array([x_minus[2], x_minus[3], 0.0, 0.0])
-        d_q, d_dq = plastic_impact_jacobian(Me, J, dMe, dJ, dq, nv=2)
-        pre = np.zeros((4, 4))  # (q, dq+) before relabelling, w.r.t. (q-, dq-)
-        pre[0, 0] = pre[1, 1] = 1.0
-        pre[2:, :2] = d_q[:2]
-        pre[2:, 2:] = d_dq[:2]
-        return pre[[1, 0, 3, 2]]
+        return _legs.plastic_heel_strike_jacobian(gen, self.p, x_minus)
 
     def default_guess(self) -> np.ndarray:
         """Start-of-step state at the stable gait of the default walker (3 degrees),

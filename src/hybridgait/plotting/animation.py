@@ -59,15 +59,16 @@ def frame_states(traj, times):
 def _piece_offsets(model, traj):
     """Along-slope position of the stance foot and leg parity of every continuous piece.
 
-    A new piece starts at every impact; only step-ending impacts move the stance
-    foot (by the step length) and swap which physical leg is the stance leg.
+    A new piece starts at every impact; only footfalls (``Impact.footfall``: the
+    heel strikes) move the stance foot (by the step length) and swap which physical
+    leg is the stance leg.
     """
     segs = _segments(traj.t)
     offsets, parity = np.zeros(len(segs)), np.zeros(len(segs), int)
     shift, par, impacts = 0.0, 0, list(traj.impacts)
     for j in range(1, len(segs)):
         imp = impacts[j - 1] if j - 1 < len(impacts) else None
-        if imp is not None and imp.ends_step:
+        if imp is not None and imp.footfall:
             shift += float(model.step_length(imp.state_minus))
             par ^= 1
         offsets[j], parity[j] = shift, par

@@ -83,7 +83,7 @@ def plot_snapshots(model, traj, *, n=8, ax=None, ground=True, colors=("tab:blue"
         _, ax = plt.subplots()
     offsets = np.zeros(len(traj.t))
     shift = 0.0
-    strikes = iter(traj.heel_strikes)
+    strikes = iter(traj.footfalls)
     nxt = next(strikes, None)
     for k, tk in enumerate(traj.t):
         offsets[k] = shift

@@ -13,7 +13,8 @@ from pathlib import Path
 
 from . import codegen
 
-BUILDERS = ("compass_gait", "simplest_walker", "rimless_wheel", "kneed_walker", "biped7")
+BUILDERS = ("compass_gait", "simplest_walker", "rimless_wheel", "kneed_walker", "biped7",
+            "asymmetric_compass_gait")
 _HERE = Path(__file__).resolve().parent
 OUTPUT_DIR = _HERE.parent / "models" / "_generated"
 CORE_SOURCES = [_HERE / "mechanics.py", _HERE / "codegen.py", _HERE / "impact.py"]
