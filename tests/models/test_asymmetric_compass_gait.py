@@ -221,3 +221,13 @@ def test_bad_parameters_and_unsupported_uses_are_clear_errors(heavy_leg):
     pytest.importorskip("numba")
     with pytest.raises(ValueError, match="no compiled kernels for AsymmetricCompassGait"):
         hg.step_map(walker, cycle.state, backend="fast")
+
+
+def test_results_on_disk_keep_the_model_and_the_footfalls(heavy_leg, tmp_path):
+    walker, cycle = heavy_leg
+    traj = hg.simulate(walker, cycle.state, steps=1)
+    for ext in ("json", "npz"):
+        hg.save(traj, tmp_path / f"t.{ext}")
+        back = hg.load(tmp_path / f"t.{ext}")
+        assert back.model == walker
+        assert [(i.ends_step, i.footfall) for i in back.impacts] == [(False, True), (True, True)]
