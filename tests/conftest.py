@@ -53,7 +53,7 @@ def pytest_sessionstart(session):
 
     robot = hg.Biped7()
     items = [(robot, TwistingWalkingController(robot)), KneedWalker(), KneedWalker(stance_leg="lumped"),
-             hg.CompassGait(), hg.SimplestWalker(), hg.RimlessWheel()]
+             hg.CompassGait(), hg.SimplestWalker(), hg.RimlessWheel(), hg.AsymmetricCompassGait()]
     t = time.perf_counter()
     try:
         fast.warm_up_many(items, workers=2)

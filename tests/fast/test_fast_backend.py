@@ -24,6 +24,8 @@ MODELS = {
     "simplest": hg.SimplestWalker(gamma=0.009),
     "rimless": hg.RimlessWheel(),
     "kneed": hg.models.KneedWalker(),
+    # Unequal legs: a stride map with a footfall inside the step.
+    "asymmetric": hg.AsymmetricCompassGait(m2=5.2, a2=0.45),
 }
 
 
@@ -62,14 +64,23 @@ def test_step_map_matches_reference(model_and_cycle):
         assert got.step_length == pytest.approx(ref.step_length, rel=10 * TOL.rtol, abs=10 * TOL.atol)
         assert len(got.impacts) == len(ref.impacts)
         for gi, ri in zip(got.impacts, ref.impacts):
-            assert (gi.kind, gi.source, gi.target, gi.step, gi.ends_step) == (
-                ri.kind, ri.source, ri.target, ri.step, ri.ends_step)
+            assert (gi.kind, gi.source, gi.target, gi.step, gi.ends_step, gi.footfall) == (
+                ri.kind, ri.source, ri.target, ri.step, ri.ends_step, ri.footfall)
             assert _state_err(gi.state_minus, ri.state_minus) < 10
             assert _state_err(gi.state_plus, ri.state_plus) < 10
             np.testing.assert_allclose(gi.impulse, ri.impulse, rtol=10 * TOL.rtol,
                                        atol=10 * TOL.atol * max(1.0, np.max(np.abs(ri.impulse))))
         # Same algorithm, same tolerances: the same number of right-hand-side calls.
-        assert got.nfev == ref.nfev
+        # Except where a phase starts with a guard within rounding of zero: after the
+        # stride's mid-step heel strike, th_st + th_sw is the located event's residue
+        # (+-1e-16, its sign set by the last bit of the pre-impact state, which the
+        # backends round differently); where it is positive the first step shows a
+        # crossing, which the arming rule rejects after one dense output (3 calls).
+        mid = sum(not i.ends_step for i in ref.impacts if i.footfall)
+        extra = {0, 3} if mid else {0}
+        assert abs(got.nfev - ref.nfev) in extra and (got.nfev == ref.nfev or any(
+            (i.state_plus[0] + i.state_plus[1] > 0) != (j.state_plus[0] + j.state_plus[1] > 0)
+            for i, j in zip(got.impacts, ref.impacts) if not i.ends_step))
 
 
 def test_multipliers_match_reference(model_and_cycle):

@@ -177,6 +177,12 @@ def test_period_doubling_of_the_stride_in_the_leg_mass():
     before = [c for v, c in zip(br.values, br.cycles) if v < pd[0].value]
     after = [c for v, c in zip(br.values, br.cycles) if v > pd[0].value]
     assert all(c.stable for c in before) and not any(c.stable for c in after)
+    pytest.importorskip("numba")
+    # The compiled stride (two phases, footfall inside the step) finds the same point.
+    fast = continue_cycles(walker, "m2", start=hg.find_limit_cycle(walker, backend="fast"), stop=5.6,
+                           step=0.05, progress=False, backend="fast")
+    pd_fast = [b for b in fast.bifurcations if b.kind == "period_doubling"]
+    assert len(pd_fast) == 1 and pd_fast[0].value == pytest.approx(pd[0].value, abs=1e-7)
 
 
 def test_scaling_law():
@@ -218,9 +224,6 @@ def test_bad_parameters_and_unsupported_uses_are_clear_errors(heavy_leg):
     assert fell.status == "fell"
     with pytest.raises(ValueError, match="needs a completed stride"):
         walker.stride_steps(fell)
-    pytest.importorskip("numba")
-    with pytest.raises(ValueError, match="no compiled kernels for AsymmetricCompassGait"):
-        hg.step_map(walker, cycle.state, backend="fast")
 
 
 def test_results_on_disk_keep_the_model_and_the_footfalls(heavy_leg, tmp_path):

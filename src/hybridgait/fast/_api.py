@@ -8,7 +8,7 @@ from functools import lru_cache
 
 import numpy as np
 
-from ..analysis.step_map import StepResult
+from ..analysis.step_map import StepResult, map_length
 from ..hybrid.simulate import _system, check_state, prepare_run
 from ..hybrid.tolerances import DEFAULT_TOLERANCES
 from ..hybrid.trajectory import Impact, Trajectory
@@ -143,10 +143,11 @@ def bind(model, controller=None, disturbances=()) -> _Bound:
 
 def _guard_table(hs, names):
     """``GTAB`` of a hybrid system: per phase and guard its direction, kind, whether it
-    has an arming rule, the target phase and whether its transition ends a step."""
+    has an arming rule, the target phase, whether its transition ends a step and
+    whether it is a footfall (``Transition.footfall``)."""
     kinds = {"transition": 0, "fall": 1, "invalid": 2}
     width = max(len(hs.phases[ph].guards) for ph in names)
-    tab = np.zeros((len(names), 5, width), dtype=np.int64)
+    tab = np.zeros((len(names), 6, width), dtype=np.int64)
     for a, ph in enumerate(names):
         for i, g in enumerate(hs.phases[ph].guards):
             tab[a, 0, i] = g.direction
@@ -157,9 +158,7 @@ def _guard_table(hs, names):
                 tr = hs.transition_for(ph, g.name)
                 tab[a, 3, i] = names.index(tr.target)
                 tab[a, 4, i] = tr.ends_step
-                if tr.footfall != tr.ends_step:  # the kernels measure one footfall per step
-                    raise ValueError("backend='fast' compiles one footfall per step (the step-ending "
-                                     f"impact); {ph!r} -> {tr.target!r} is not: use backend='scipy'")
+                tab[a, 5, i] = tr.footfall
     return tab
 
 
@@ -206,6 +205,9 @@ def _bind(model, controller=None, disturbances=()) -> _Bound:
     if mod.HEAD != _HEAD or mod.BAD_START != _BAD_START:
         raise RuntimeError("compiled kernels and hybridgait.fast._api disagree on run_packed's header")
     ptab, gtab = mod.PTAB, mod.GTAB
+    if not closed and not np.array_equal(_guard_table(hs, names), gtab):
+        raise RuntimeError(f"compiled kernels of {type(model).__name__} disagree with its hybrid "
+                           "system's guard table (directions, kinds, arming, targets, footfalls)")
     if closed:
         # Third column (flags of ``_driver.run``): 1, the closed loop's vector field is NaN
         # where the decoupling matrix is singular, a domain error (the reference raises
@@ -298,7 +300,8 @@ def simulate_fast(model, x0, *, steps=1, tol=None, method="DOP853", t0=0.0, phas
         kind = b.spec.guards[src][g]
         impacts.append(Impact(float(imp_t[k]), kind, phase_names[src],
                               phase_names[tgt], imp_xm[k, :nf].copy(), imp_xp[k, :nf].copy(),
-                              imp_imp[k, :_impulse_dim(b, src, kind)].copy(), step, bool(ends)))
+                              imp_imp[k, :_impulse_dim(b, src, kind)].copy(), step, bool(ends),
+                              bool(b.gtab[src, 5, g])))
     st = _STATUS[status]
     st, message = _outcome(b, st, steps, limit, done, phase_names[ph], ph, gi, code, t_end,
                            impacts, bufs[10][:nf])
@@ -399,7 +402,8 @@ def _packed_impacts(b, out, count):
                                target=phase_names[int(tgt)], state_minus=out[a:a + nf],
                                state_plus=out[a + nk:a + nk + nf],
                                impulse=out[a + 2 * nk:a + 2 * nk + _impulse_dim(b, src, kind)],
-                               step=int(step), ends_step=ends != 0, footfall=ends != 0))
+                               step=int(step), ends_step=ends != 0,
+                               footfall=bool(b.gtab[src, 5, int(g)])))
         o += per
     return tuple(impacts)
 
@@ -471,15 +475,16 @@ def step_map_fast(model, x, *, tol=None, method="DOP853", controller=None, t0=0.
     return _frozen(StepResult, success=True, status="completed", message="1 step(s) completed",
                    state=last.state_plus, step_time=last.t - t0,
                    step_length=(step_length if step_length == step_length  # NaN: not compiled
-                                else float(b.step_length(last.state_minus))),
+                                else map_length(b, impacts)),
                    impacts=impacts, nfev=nfev)
 
 
 def _frozen(cls, **fields):
     """An instance of the frozen dataclass ``cls`` with every field given, without its
     generated ``__init__`` (one ``object.__setattr__`` per field: about half the Python
-    of a compass-gait call).  Only for classes without ``__post_init__`` or slots; the
-    tests compare the results with the ``__init__``-built ones."""
+    of a compass-gait call).  Only for classes without slots whose ``__post_init__``
+    (skipped here) only fills in defaults (``Impact.footfall``: given here); the tests
+    compare the results with the ``__init__``-built ones."""
     obj = object.__new__(cls)
     obj.__dict__.update(fields)
     return obj

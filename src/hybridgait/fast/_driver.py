@@ -20,7 +20,7 @@ given ``f = rhs(t, x)``: called after every accepted step with DOP853's last sta
 x, p, out)``) and ``guard(ph, i, t, x, p)`` (one, for Brent), ``armed(ph, i, t,
 x, p)``, ``reset(ph, i, t, x, p, x_plus, impulse) -> code`` (0: valid) and
 ``embed(ph, x, out)`` (phase layout to the full layout), plus integer tables of
-the guards (direction, kind, arming rule, target phase, ends-step).
+the guards (direction, kind, arming rule, target phase, ends-step, footfall).
 
 With ``want`` the sensitivity ``Phi = dx(t)/dx0`` is integrated alongside the
 state on the *same* steps: the error norm sees the state only, so the map and the
@@ -182,9 +182,9 @@ def run(ptab, gtab, x0, p, ph0, n_steps, want, tolv,
     """Simulate up to ``n_steps`` step-ending impacts from ``x0`` (phase ``ph0`` layout).
 
     ``ptab (n_phases, 2)``: dimension and number of guards of each phase;
-    ``gtab (n_phases, 5, max_guards)``: per guard its direction, kind (0
-    transition, 1 fall, 2 invalid), whether it has an ``armed`` rule, target phase
-    and whether it ends a step.  ``tolv = (t0, t_limit, rtol, atol, event,
+    ``gtab (n_phases, 6, max_guards)``: per guard its direction, kind (0
+    transition, 1 fall, 2 invalid), whether it has an ``armed`` rule, target phase,
+    whether it ends a step and whether it is a footfall.  ``tolv = (t0, t_limit, rtol, atol, event,
     arming)``.  (Arguments are packed so that every call stays under CPython's
     30-argument limit beyond which it passes them as a tuple, which numba can only
     type by turning the functions into uncacheable first-class function pointers.)
@@ -474,9 +474,10 @@ def run_packed(ptab, gtab, x0, p, ph0, n_steps, tolv, check, out):
 
     With ``check`` nonzero the start state is first checked by the model's
     ``start_ok`` (its ``validate_state``, compiled); if it fails, ``status`` is
-    :data:`BAD_START` and nothing runs.  ``step_length`` is the model's
-    ``step_length_of`` at the pre-impact state of the last impact that ended a step
-    (NaN without one, or for a model that does not compile it).
+    :data:`BAD_START` and nothing runs.  ``step_length`` is the sum of the model's
+    ``step_length_of`` at the pre-impact states of the footfalls (``gtab`` row 5) of
+    the last step that ended: one footfall for most models, two for a stride (NaN
+    without an ended step, or for a model that does not compile it).
     """
     nf = x0.shape[0]
     for j in range(HEAD):
@@ -512,13 +513,17 @@ def run_packed(ptab, gtab, x0, p, ph0, n_steps, tolv, check, out):
     out[8] = np.nan
     for j in range(nf):
         out[HEAD + j] = x_end[j]
+    length = 0.0  # the footfalls' step lengths since the last step-ending impact
     for k in range(min(n_imp, cap)):
         o = HEAD + nf + k * per
         out[o] = imp_t[k]
         for c in range(5):
             out[o + 1 + c] = imp_i[k, c]
+        if gtab[imp_i[k, 0], 5, imp_i[k, 1]] != 0:
+            length += step_length_of(imp_xm[k], p)  # noqa: F821 (the model fragment's)
         if imp_i[k, 3] != 0:
-            out[8] = step_length_of(imp_xm[k], p)  # noqa: F821 (the model fragment's)
+            out[8] = length
+            length = 0.0
         for j in range(nf):
             out[o + 6 + j] = imp_xm[k, j]
             out[o + 6 + nf + j] = imp_xp[k, j]

@@ -54,6 +54,11 @@ SPECS = {
         ("common", "legs", "compass_gait"), "compass_gait", ("swing",), _LEG_GUARDS,
         ("heel-strike impulse would pull the foot into the ground",
          "trailing foot does not leave the ground after heel strike")),
+    "AsymmetricCompassGait": KernelSpec(
+        ("common", "legs", "asymmetric_compass_gait"), "asymmetric_compass_gait", ("stance_1", "stance_2"),
+        _LEG_GUARDS * 2,
+        ("heel-strike impulse would pull the foot into the ground",
+         "trailing foot does not leave the ground after heel strike"), (2, 2), 2),
     "SimplestWalker": KernelSpec(
         ("common", "legs", "simplest_walker"), "simplest_walker", ("swing",), _LEG_GUARDS,
         ("heel-strike impulse would pull the foot",)),

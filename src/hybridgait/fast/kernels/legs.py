@@ -49,7 +49,8 @@ def legs_start_ok(x, p):
 
 
 # Rows of a phase's guard table: direction, kind (0 transition, 1 fall, 2 invalid),
-# has an armed rule, target phase, ends the step.
+# has an armed rule, target phase, ends the step, is a footfall.
 PTAB_L = np.array([[4, 4]])
-GTAB_L = np.array([[[-1, 1, -1, 1], [0, 1, 1, 1], [1, 0, 0, 0], [0, -1, -1, -1], [1, 0, 0, 0]]])
+GTAB_L = np.array([[[-1, 1, -1, 1], [0, 1, 1, 1], [1, 0, 0, 0], [0, -1, -1, -1], [1, 0, 0, 0],
+                    [1, 0, 0, 0]]])
 

@@ -60,7 +60,7 @@ def rw_reset(ph, i, t, x, p, x_plus, impulse):
 
 
 PTAB_R = np.array([[2, 2]])
-GTAB_R = np.array([[[-1, 1], [0, 1], [0, 0], [0, -1], [1, 0]]])
+GTAB_R = np.array([[[-1, 1], [0, 1], [0, 0], [0, -1], [1, 0], [1, 0]]])
 
 
 rhs, jac, guards, armed, reset, embed = rw_rhs, rw_jac, rw_guards, rw_armed, rw_reset, identity_embed

@@ -1,0 +1,79 @@
+"""Asymmetric compass gait kernel description (mirrors ``models/asymmetric_compass_gait.py``).
+
+A fragment of a composed kernel module (see ``hybridgait.fast._compose``).  Two
+phases, leg 1 and leg 2 in stance; the parameter vector is the model's ``p`` (leg 1
+in stance) and phase 1 reads it with the legs exchanged (``p_stance(2)``).
+"""
+import math  # noqa: F401
+
+import numpy as np
+
+from hybridgait.models._generated import asymmetric_compass_gait as _gen
+from .common import _inline, _jit, copy_tuple, identity_embed, plastic_impact  # fragment  # noqa: F401
+from .legs import legs_armed, legs_guard, legs_guards, legs_start_ok  # fragment
+
+# -- asymmetric compass gait ------------------------------------------------------------
+acg_rhs_t = _inline(_gen.rhs)
+acg_jac_t = _inline(_gen.rhs_jacobian)
+acg_impact_t = _jit(_gen.impact_heel)
+acg_points_t = _inline(_gen.points)
+_ACG_SWING_X = 2 * _gen.POINTS.index("swing_foot")
+
+
+@_inline
+def acg_roles(ph, p):
+    # AsymmetricCompassGait.p_stance(ph + 1): (mH, m_st, a_st, m_sw, a_sw, l, g, gamma).
+    if ph == 0:
+        return (p[0], p[1], p[2], p[3], p[4], p[5], p[6], p[7])
+    return (p[0], p[3], p[4], p[1], p[2], p[5], p[6], p[7])
+
+
+@_inline
+def acg_step_length(x_minus, p):
+    # AsymmetricCompassGait.step_length: the swing foot's x at heel strike (lengths only).
+    return acg_points_t(x_minus, acg_roles(0, p))[_ACG_SWING_X]
+
+
+@_inline
+def acg_rhs(ph, t, x, p, out):
+    copy_tuple(acg_rhs_t(t, x, acg_roles(ph, p)), out)
+
+
+@_inline
+def acg_jac(ph, t, x, p, out):
+    copy_tuple(acg_jac_t(t, x, acg_roles(ph, p)), out)
+
+
+@_jit
+def acg_reset(ph, i, t, x, p, x_plus, impulse):
+    """AsymmetricCompassGait.heel_strike(x, ph + 1): _legs.plastic_heel_strike with the
+    masses in their pre-impact roles, relabelling, validity (codes 1, 2)."""
+    flat = np.empty(24)
+    copy_tuple(acg_impact_t(x, acg_roles(ph, p)), flat)
+    dqm = np.array([x[2], x[3], 0.0, 0.0])
+    sol = np.empty(6)
+    plastic_impact(flat, 4, 2, dqm, sol)
+    x_plus[0] = x[1]
+    x_plus[1] = x[0]
+    x_plus[2] = sol[1]
+    x_plus[3] = sol[0]
+    impulse[0] = sol[4]
+    impulse[1] = sol[5]
+    if sol[5] <= 0:
+        return 1
+    if sol[3] < 0:
+        return 2
+    return 0
+
+
+rhs, jac, guards, armed, reset, embed = acg_rhs, acg_jac, legs_guards, legs_armed, acg_reset, identity_embed
+guard = legs_guard
+start_ok, step_length_of, HAS_START_CHECK = legs_start_ok, acg_step_length, True
+# Rows as in legs.GTAB_L.  Phase 0 (leg 1 in stance) ends at leg 2's heel strike, a
+# footfall into phase 1 that does not end the step; phase 1 ends at leg 1's, into
+# phase 0, ending the stride.
+PTAB = np.array([[4, 4], [4, 4]])
+GTAB = np.array([
+    [[-1, 1, -1, 1], [0, 1, 1, 1], [1, 0, 0, 0], [1, -1, -1, -1], [0, 0, 0, 0], [1, 0, 0, 0]],
+    [[-1, 1, -1, 1], [0, 1, 1, 1], [1, 0, 0, 0], [0, -1, -1, -1], [1, 0, 0, 0], [1, 0, 0, 0]],
+])
