@@ -16,7 +16,7 @@ from hypothesis import strategies as st
 
 import hybridgait as hg
 from hybridgait.analysis import (bifurcation_diagram, continue_cycles, section_jacobian,
-                                 section_map_jacobian, step_jacobian)
+                                 section_map_jacobian, step_jacobian, switch_branch)
 from hybridgait.hybrid.integrate import integrate_phase
 from hybridgait.models._generated import asymmetric_compass_gait as gen
 from hybridgait.models._generated import compass_gait as cg_gen
@@ -166,8 +166,8 @@ def test_exact_stride_jacobian_saltates_at_the_mid_stride_heel_strike(heavy_leg)
 
 
 def test_period_doubling_of_the_stride_in_the_leg_mass():
-    """Loading leg 2 drives a stride multiplier through -1 (a gait of period two
-    strides, four steps), located on the branch as a period doubling."""
+    """Loading leg 2 drives a stride multiplier through -1, located on the branch as a
+    period doubling, where a gait of period two strides (four steps) branches off."""
     walker = hg.AsymmetricCompassGait()
     br = continue_cycles(walker, "m2", start=hg.find_limit_cycle(walker), stop=5.6, step=0.05, progress=False)
     assert br.success
@@ -177,6 +177,16 @@ def test_period_doubling_of_the_stride_in_the_leg_mass():
     before = [c for v, c in zip(br.values, br.cycles) if v < pd[0].value]
     after = [c for v, c in zip(br.values, br.cycles) if v > pd[0].value]
     assert all(c.stable for c in before) and not any(c.stable for c in after)
+    # Switching at it: a stable gait of two different strides (supercritical).
+    two = switch_branch(walker, "m2", pd[0], stop=5.43, step=0.02, progress=False)
+    assert two.success and two.values[0] > pd[0].value and two.cycles[0].period == 2
+    assert all(c.stable for c in two.cycles)
+    m, x = walker.with_params(m2=two.values[-1]), two.cycles[-1].state
+    first, second = (m.stride_steps(s) for s in two.cycles[-1].steps)
+    assert abs(first.step_times[0] - second.step_times[0]) > 1e-3
+    once = hg.step_map(m, x)
+    twice = hg.step_map(m, once.state)
+    assert np.max(np.abs(twice.state - x)) < 1e-8 < 1e-4 < np.max(np.abs(once.state - x))
     pytest.importorskip("numba")
     # The compiled stride (two phases, footfall inside the step) finds the same point.
     fast = continue_cycles(walker, "m2", start=hg.find_limit_cycle(walker, backend="fast"), stop=5.6,
