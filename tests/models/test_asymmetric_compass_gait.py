@@ -225,6 +225,8 @@ def test_bad_parameters_and_unsupported_uses_are_clear_errors(heavy_leg):
         hg.AsymmetricCompassGait(a2=1.0)
     with pytest.raises(ValueError, match="m1 must be > 0 kg"):
         hg.AsymmetricCompassGait(m1=0.0)
+    with pytest.raises(ValueError, match="needs a CompassGait, got SimplestWalker"):
+        hg.AsymmetricCompassGait.from_compass_gait(hg.SimplestWalker())
     with pytest.raises(ValueError, match="changes leg 2 only"):
         hg.AsymmetricCompassGait.from_compass_gait(hg.CompassGait(), m1=3.0)
     with pytest.raises(ValueError, match="leg must be 1 or 2"):

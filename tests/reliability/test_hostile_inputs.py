@@ -18,6 +18,8 @@ NAN, INF = float("nan"), float("inf")
 MODELS = [
     (hg.CompassGait, "m", "> 0"),
     (hg.CompassGait, "mH", "> 0"),
+    (hg.AsymmetricCompassGait, "m2", "> 0"),
+    (hg.AsymmetricCompassGait, "a1", "> 0"),
     (hg.RimlessWheel, "m", "> 0"),
     (hg.RimlessWheel, "I", ">= 0"),
     (hg.KneedWalker, "mu", ">= 0"),
@@ -48,7 +50,8 @@ def test_negative_physical_masses_of_the_kneed_walker_raise():
             hg.KneedWalker.from_physical(**{**kw, name: -0.1})
 
 
-@pytest.mark.parametrize("cls", [hg.CompassGait, hg.SimplestWalker, hg.RimlessWheel, hg.KneedWalker])
+@pytest.mark.parametrize("cls", [hg.CompassGait, hg.AsymmetricCompassGait, hg.SimplestWalker,
+                                 hg.RimlessWheel, hg.KneedWalker])
 @pytest.mark.parametrize("gamma", [math.pi / 2, -2.0, 10.0, NAN])
 def test_out_of_range_slopes_raise(cls, gamma):
     with pytest.raises(ValueError, match="gamma"):
@@ -65,7 +68,8 @@ def test_with_params_rejects_unknown_and_invalid_changes():
 
 
 def _models():
-    return [hg.CompassGait(), hg.SimplestWalker(), hg.RimlessWheel(), hg.KneedWalker(), hg.Biped7()]
+    return [hg.CompassGait(), hg.AsymmetricCompassGait(m2=5.2), hg.SimplestWalker(), hg.RimlessWheel(),
+            hg.KneedWalker(), hg.Biped7()]
 
 
 @pytest.mark.parametrize("model", _models(), ids=lambda m: type(m).__name__)

@@ -19,6 +19,7 @@ from ..hybrid import HybridSystem, Phase, Transition
 from . import _legs
 from ._generated import asymmetric_compass_gait as gen
 from .base import check_positive, check_slope
+from .compass_gait import CompassGait
 
 __all__ = ["AsymmetricCompassGait", "StrideSteps"]
 
@@ -117,6 +118,8 @@ class AsymmetricCompassGait(_legs.PointFootWalker):
     def from_compass_gait(cls, model, **leg2) -> "AsymmetricCompassGait":
         """The :class:`~hybridgait.models.CompassGait` ``model`` with both legs as its
         legs, then ``leg2`` changes (``m2=``, ``a2=``) applied to leg 2."""
+        if not isinstance(model, CompassGait):
+            raise ValueError(f"from_compass_gait needs a CompassGait, got {type(model).__name__}")
         base = cls(mH=model.mH, m1=model.m, a1=model.a, m2=model.m, a2=model.a,
                    l=model.a + model.b, gamma=model.gamma, g=model.g)
         bad = sorted(set(leg2) - {"m2", "a2"})
