@@ -46,6 +46,7 @@ CYCLES = {
         hg.KneedWalker.from_physical(**KNEED_PAPER, stance_leg="lumped")),
     "kneed_walker_hsu_chen": lambda: hg.find_limit_cycle(
         hg.KneedWalker.from_physical(**HSU_CHEN, stance_leg="segmented")),
+    "asymmetric_compass_gait_m2_5.2": lambda: hg.find_limit_cycle(hg.AsymmetricCompassGait(m2=5.2)),
 }
 #: Checked on the reference backend by tests/test_regression.py already.
 ELSEWHERE = {"simplest_walker_gamma_0.009", "simplest_walker_gamma_0.0165_period2",
