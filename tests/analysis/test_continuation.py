@@ -1,9 +1,12 @@
 """Continuation, bifurcation detection and branch switching on the simplest walker."""
+from dataclasses import dataclass
+
 import numpy as np
 import pytest
 
 import hybridgait as hg
 from hybridgait.analysis import Branch, continue_cycles, switch_branch
+from hybridgait.hybrid import Guard, HybridSystem, Phase, ResetResult, Section, Transition
 
 # Garcia, Chatterjee, Ruina & Coleman (1998): the long-period gait period-doubles near
 # gamma = 0.0151 (quoted to that precision).
@@ -108,3 +111,71 @@ def test_section_follows_the_parameter_rimless_wheel(backend):
         w = wheel.with_params(alpha=value)
         assert c.state[0] == pytest.approx(value, abs=1e-12)
         assert c.state[1] == pytest.approx(w.fixed_point_rate(), abs=1e-8)
+
+
+@dataclass(frozen=True)
+class _VerticalAngles(hg.CompassGait):
+    """The compass gait in angles from the vertical (Goswami et al.'s own convention):
+    ``x_v = x + (gamma, gamma, 0, 0)``.  Its post-impact surface is
+    ``th_st + th_sw = 2 gamma``: its Poincaré section moves with the slope."""
+
+    @property
+    def shift(self):
+        return np.array([self.gamma, self.gamma, 0.0, 0.0])
+
+    def step_length(self, x_minus):
+        return super().step_length(np.asarray(x_minus) - self.shift)
+
+    def validate_state(self, x, name="x0"):
+        super().validate_state(np.asarray(x) - self.shift, name)
+
+    def default_guess(self):
+        return super().default_guess() + self.shift
+
+    def _build_hybrid(self):
+        base, s, g2 = super()._build_hybrid(), self.shift, 2 * self.gamma
+        ph = base.phases["swing"]
+        wrap = lambda f: (lambda t, x: f(t, x - s))  # noqa: E731
+        guards = tuple(Guard(g.name, wrap(g.fun), g.direction, g.kind,
+                             None if g.armed is None else wrap(g.armed), g.reason) for g in ph.guards)
+        swing = Phase("swing", ph.state_names, wrap(ph.rhs), guards, jacobian=wrap(ph.jacobian))
+        tr = base.transitions[0]
+
+        def reset(t, x):
+            r = tr.reset(t, x - s)
+            return ResetResult(r.state + s, r.impulse, r.ok, r.reason)
+
+        heel = Transition("swing", tr.guard, "swing", reset, ends_step=True,
+                          reset_jacobian=wrap(tr.reset_jacobian))
+        section = Section(("th_st", "dth_st", "dth_sw"), reduce=lambda x: np.array([x[0], x[2], x[3]]),
+                          lift=lambda z: np.array([z[0], g2 - z[0], z[1], z[2]]))
+        return HybridSystem(base.state_names, {"swing": swing}, (heel,), "swing", section)
+
+
+def test_branch_switching_on_a_walker_whose_section_moves_with_the_parameter():
+    """The compass gait's period doubling in the slope (Goswami et al. 1996), located,
+    switched and continued in angles from the vertical: every point of the period-two
+    branch is a full-state fixed point of two steps, on the post-impact surface of its
+    own slope, and is the compass gait's period-two gait, shifted.  (A guess lifted with
+    another slope's section is re-reduced by Newton at the right one, so a stale section
+    only misleads the predictor here; where it leaves the state domain, the rimless
+    wheel's test above fails on it.)"""
+    walker = _VerticalAngles()
+    br = continue_cycles(walker, "gamma", start=hg.find_limit_cycle(walker), stop=0.08, step=0.004)
+    pd = [b for b in br.bifurcations if b.kind == "period_doubling"]
+    plain_br = continue_cycles(hg.CompassGait(), "gamma", start=hg.find_limit_cycle(hg.CompassGait()),
+                               stop=0.08, step=0.004)
+    assert len(pd) == 1 and pd[0].value == pytest.approx(plain_br.bifurcations[0].value, abs=1e-8)
+    two = switch_branch(walker, "gamma", pd[0], stop=0.079, step=0.0005)
+    assert two.success and len(two.values) >= 3 and two.values[-1] == 0.079
+    for value, c in zip(two.values, two.cycles):
+        m = walker.with_params(gamma=value)
+        x = c.state
+        assert x[0] + x[1] == pytest.approx(2 * value, abs=1e-12)  # its own slope's surface
+        once = hg.step_map(m, x)
+        twice = hg.step_map(m, once.state)
+        assert np.max(np.abs(twice.state - x)) < 1e-8 < 1e-5 < np.max(np.abs(once.state - x))
+        # The same gait as the compass gait's, in its own angles.
+        cg = hg.CompassGait(gamma=value)
+        plain = hg.find_limit_cycle(cg, x - m.shift, period=2)
+        np.testing.assert_allclose(plain.state, x - m.shift, atol=1e-8)
