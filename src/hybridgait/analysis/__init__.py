@@ -1,4 +1,5 @@
 """Analysis of walkers: step maps, limit cycles, Jacobians, continuation, sweeps, basins."""
+from .accuracy import MapError, step_map_error  # noqa: F401
 from .basin import BASIN_CLASSES, Basin, basin_of_attraction  # noqa: F401
 from .continuation import Bifurcation, Branch, continue_cycles, set_params, switch_branch  # noqa: F401
 from .diagram import BifurcationDiagram, attractor_period, bifurcation_diagram  # noqa: F401
