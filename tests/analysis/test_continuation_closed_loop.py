@@ -146,7 +146,7 @@ def test_branch_in_the_exponent_of_the_finite_time_law(closed_loop):
     point is a cycle of a controller built from scratch with that exponent."""
     robot, ctrl, cycle = closed_loop
     gains = tuple(f"k{j}[{i}]" for j in (1, 2) for i in range(6))
-    assert ctrl.law_parameters() == gains + ("alpha", "smoothing")
+    assert ctrl.law_parameters() == gains + ("alpha", "smoothing", "gain_scale")
     br = continue_cycles(robot, "alpha", start=cycle, stop=0.75, step=0.02, controller=ctrl, tol=TOL,
                          backend="fast", detect=False)
     assert br.success and br.values[-1] == 0.75 and len(br.values) >= 3
@@ -184,3 +184,29 @@ def test_branch_in_one_outputs_gain(closed_loop):
     assert changed.law.alpha == 0.75 and changed.law_parameter("k2[5]") == 30.0
     with pytest.raises(ValueError, match="k2 must be a positive number"):
         ctrl.with_law_params(**{"k2[3]": -1.0})
+
+
+def test_branch_in_the_gain_scale(closed_loop):
+    """``gain_scale``: every gain of eq. (20) times one factor (the scan of
+    docs/biped7.md, ``k1 = k2 = c PAPER_GAINS``), continued: each point is a cycle of a
+    controller built from scratch with the scaled gains."""
+    robot, ctrl, cycle = closed_loop
+    assert ctrl.law_parameters()[-1] == "gain_scale" and ctrl.law_parameter("gain_scale") == 1.0
+    br = continue_cycles(robot, "gain_scale", start=cycle, stop=1.3, step=0.1, controller=ctrl, tol=TOL,
+                         backend="fast", detect=False)
+    assert br.success and br.values[-1] == 1.3 and len(br.values) >= 3
+    for value, c in zip(br.values, br.cycles):
+        k = value * np.array(PAPER_GAINS)
+        assert _residual(robot, TwistingWalkingController(robot, gains=(k, k)), c.state) < 1e-8
+    # Stiffer gains contract faster (docs/biped7.md: spectral radius 0.127 at x1, 0.033 at x1.5).
+    assert br.cycles[-1].spectral_radius < br.cycles[0].spectral_radius
+    doubled = ctrl.with_law_params(gain_scale=2.0)
+    np.testing.assert_array_equal(doubled.law.k1, 2 * np.array(PAPER_GAINS))
+    assert doubled.gain_scale == 2.0 and ctrl.gain_scale == 1.0
+    # The scale is relative to the law the controller was built with, not cumulative.
+    np.testing.assert_array_equal(doubled.with_law_params(gain_scale=0.5).law.k2, 0.5 * np.array(PAPER_GAINS))
+    assert doubled.with_outputs(step_length=0.152).gain_scale == 2.0
+    with pytest.raises(ValueError, match="gain_scale must be a finite number > 0"):
+        ctrl.with_law_params(gain_scale=0.0)
+    with pytest.raises(ValueError, match="cannot change in one call"):
+        ctrl.with_law_params(gain_scale=2.0, **{"k2[3]": 8.0})

@@ -134,6 +134,8 @@ def _eps(value, allow_zero=True):
 
 class _Law:
     n_states_per_output = 0
+    #: The fields a gain scale multiplies (``TwistingWalkingController.with_law_params(gain_scale=c)``).
+    gain_fields = ()
 
     def n_states(self, n_outputs):
         return self.n_states_per_output * n_outputs
@@ -154,6 +156,7 @@ class FiniteTimeLaw(_Law):
     k2: object = (2.5, 2.5, 2.5, 6.25, 2.5, 25.0)
     alpha: float = 0.7
     smoothing: float = 1e-6
+    gain_fields = ("k1", "k2")
 
     def __post_init__(self):
         object.__setattr__(self, "k1", _gain("k1", self.k1))
@@ -207,6 +210,7 @@ class TwistingLaw(_Law):
     r1: object = 2.0
     r2: object = 1.0
     smoothing: float = 1e-4
+    gain_fields = ("r1", "r2")
 
     def __post_init__(self):
         object.__setattr__(self, "r1", _gain("r1", self.r1))
@@ -239,6 +243,7 @@ class SuperTwistingLaw(_Law):
     k1: object = 3.0
     k2: object = 2.0
     smoothing: float = 1e-4
+    gain_fields = ("k1", "k2")  # c, the sliding surface's slope, is not scaled
     n_states_per_output = 1
 
     def __post_init__(self):
@@ -270,6 +275,7 @@ class PDLaw(_Law):
 
     kp: object = 25.0
     kd: object = 10.0
+    gain_fields = ("kp", "kd")
     smoothing: float = field(default=0.0, repr=False)
 
     def __post_init__(self):

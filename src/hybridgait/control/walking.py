@@ -150,6 +150,9 @@ class TwistingWalkingController:
         if not callable(law):
             raise ValueError(f"law must be callable as law(y, dy, w), got {law!r}")
         self.law = law
+        #: The factor the law's gains (``law.gain_fields``) carry relative to the law this
+        #: controller was built with (:meth:`with_law_params`, ``gain_scale=``).
+        self.gain_scale = 1.0
         self._derive()
 
     def _derive(self):
@@ -187,7 +190,10 @@ class TwistingWalkingController:
         :class:`FiniteTimeLaw`, or a gain given as one value for every output), and each
         component ``"name[i]"`` of a gain given per output, ``i`` the output's index from
         0 (``"k2[5]"``: the gain on ``y6 = q6``, the swing foot's angle, with the paper's
-        gains; the outputs are listed in :mod:`hybridgait.control.outputs`).
+        gains; the outputs are listed in :mod:`hybridgait.control.outputs`).  And
+        ``"gain_scale"`` for the library's laws: a factor on all their gains
+        (``law.gain_fields``: ``k1`` and ``k2`` of eq. 20), 1 for the law the controller
+        was built with.
         """
         law = self.law
         if not dataclasses.is_dataclass(law):
@@ -199,11 +205,15 @@ class TwistingWalkingController:
                 names.append(f.name)
             elif np.ndim(value) == 1:
                 names.extend(f"{f.name}[{i}]" for i in range(np.size(value)))
+        if getattr(law, "gain_fields", ()):
+            names.append("gain_scale")
         return tuple(names)
 
     def law_parameter(self, name) -> float:
         """The value of one of :meth:`law_parameters` (``"alpha"``, ``"k2[5]"``...)."""
         self._check_law_names((name,))
+        if name == "gain_scale":
+            return float(self.gain_scale)
         field, index = _law_field(name)
         value = getattr(self.law, field)
         return float(value if index is None else value[index])
@@ -225,12 +235,32 @@ class TwistingWalkingController:
         the other components keep their values.  Plant, controller model and outputs are
         shared.  Used by :func:`hybridgait.analysis.continue_cycles` and
         :func:`hybridgait.analysis.sweep` to follow a gait in, e.g., the exponent
-        ``alpha`` of eq. (20) or one output's gain."""
+        ``alpha`` of eq. (20) or one output's gain.
+
+        ``gain_scale=c`` multiplies every gain (``law.gain_fields``) of the law this
+        controller was built with by ``c`` (``c > 0``; the new controller's
+        ``gain_scale`` is ``c``): ``ctrl.with_law_params(gain_scale=2)`` doubles ``k1``
+        and ``k2`` of eq. (20), the scan of ``docs/biped7.md``.  It cannot be combined
+        with changes of the gains themselves in one call."""
         try:
             self._check_law_names(changes)
         except ValueError as e:
             raise ValueError(f"with_law_params: {e}") from None
-        fields = {}
+        fields, scale = {}, self.gain_scale
+        if "gain_scale" in changes:
+            changes = dict(changes)
+            scale = changes.pop("gain_scale")
+            if not (isinstance(scale, (int, float, np.integer, np.floating)) and not isinstance(scale, bool)
+                    and np.isfinite(scale) and scale > 0):
+                raise ValueError(f"with_law_params: gain_scale must be a finite number > 0, got {scale!r}")
+            scale = float(scale)
+            gains = set(self.law.gain_fields)
+            mixed = sorted(n for n in changes if _law_field(n)[0] in gains)
+            if mixed:
+                raise ValueError(f"with_law_params: gain_scale and the gains themselves ({mixed[0]!r}) "
+                                 "cannot change in one call")
+            fields = {f: np.asarray(getattr(self.law, f), float) * (scale / self.gain_scale)
+                      for f in self.law.gain_fields}
         for name, v in changes.items():
             field, index = _law_field(name)
             if index is None:
@@ -239,7 +269,7 @@ class TwistingWalkingController:
                 if field not in fields:
                     fields[field] = np.array(getattr(self.law, field), float)
                 fields[field][index] = float(v)
-        return self._copy_with(law=dataclasses.replace(self.law, **fields))
+        return self._copy_with(law=dataclasses.replace(self.law, **fields), gain_scale=scale)
 
     def with_plant(self, plant, *, controller_model=None) -> "TwistingWalkingController":
         """A copy of this controller closing the loop of another plant (a ``Biped7``).
