@@ -246,3 +246,17 @@ def test_results_on_disk_keep_the_model_and_the_footfalls(heavy_leg, tmp_path):
         back = hg.load(tmp_path / f"t.{ext}")
         assert back.model == walker
         assert [(i.ends_step, i.footfall) for i in back.impacts] == [(False, True), (True, True)]
+
+
+def test_compiled_batches_with_per_row_leg_masses(heavy_leg):
+    """The stride kernel reads each row's parameters with the legs exchanged in its
+    second phase: a batch over ``m2`` against single reference maps."""
+    pytest.importorskip("numba")
+    from hybridgait import fast
+
+    walker, cycle = heavy_leg
+    m2 = np.array([5.0, 5.2, 6.0])
+    res = fast.step_map_batch(walker, np.tile(cycle.state, (3, 1)), steps=1, keep=1, params={"m2": m2})
+    for k, v in enumerate(m2):
+        ref = hg.step_map(walker.with_params(m2=v), cycle.state)
+        np.testing.assert_allclose(res.states[k, -1], ref.state, atol=1e-12)
