@@ -9,8 +9,8 @@ import math  # noqa: F401
 import numpy as np
 
 from hybridgait.models._generated import asymmetric_compass_gait as _gen
-from .common import _inline, _jit, copy_tuple, identity_embed, plastic_impact  # fragment  # noqa: F401
-from .legs import legs_armed, legs_guard, legs_guards, legs_start_ok  # fragment
+from .common import _inline, _jit, copy_tuple, identity_embed  # fragment  # noqa: F401
+from .legs import legs_armed, legs_guard, legs_guards, legs_heel_reset, legs_start_ok  # fragment
 
 # -- asymmetric compass gait ------------------------------------------------------------
 acg_rhs_t = _inline(_gen.rhs)
@@ -50,20 +50,7 @@ def acg_reset(ph, i, t, x, p, x_plus, impulse):
     masses in their pre-impact roles, relabelling, validity (codes 1, 2)."""
     flat = np.empty(24)
     copy_tuple(acg_impact_t(x, acg_roles(ph, p)), flat)
-    dqm = np.array([x[2], x[3], 0.0, 0.0])
-    sol = np.empty(6)
-    plastic_impact(flat, 4, 2, dqm, sol)
-    x_plus[0] = x[1]
-    x_plus[1] = x[0]
-    x_plus[2] = sol[1]
-    x_plus[3] = sol[0]
-    impulse[0] = sol[4]
-    impulse[1] = sol[5]
-    if sol[5] <= 0:
-        return 1
-    if sol[3] < 0:
-        return 2
-    return 0
+    return legs_heel_reset(flat, x, x_plus, impulse)
 
 
 rhs, jac, guards, armed, reset, embed = acg_rhs, acg_jac, legs_guards, legs_armed, acg_reset, identity_embed

@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 
-from .common import _inline, _jit  # fragment
+from .common import _inline, _jit, plastic_impact  # fragment
 
 # -- two-legged point-foot walkers (models/_legs.py) --------------------------------
 _HALF_PI = math.pi / 2
@@ -46,6 +46,27 @@ def legs_start_ok(x, p):
     height = math.cos(x[0]) - math.cos(x[1])
     ahead = math.sin(x[1]) - math.sin(x[0])
     return not (ahead > 0.1 and height < -1e-9)
+
+
+@_inline
+def legs_heel_reset(flat, x, x_plus, impulse):
+    """models/_legs.plastic_heel_strike from the impact matrices ``flat`` (the generated
+    ``impact_heel``: floating-base mass matrix and swing-foot Jacobian): the KKT solve,
+    relabelling, validity (code 1: the impulse pulls, 2: the trailing foot stays down)."""
+    dqm = np.array([x[2], x[3], 0.0, 0.0])
+    sol = np.empty(6)
+    plastic_impact(flat, 4, 2, dqm, sol)
+    x_plus[0] = x[1]
+    x_plus[1] = x[0]
+    x_plus[2] = sol[1]
+    x_plus[3] = sol[0]
+    impulse[0] = sol[4]
+    impulse[1] = sol[5]
+    if sol[5] <= 0:
+        return 1
+    if sol[3] < 0:
+        return 2
+    return 0
 
 
 # Rows of a phase's guard table: direction, kind (0 transition, 1 fall, 2 invalid),
