@@ -30,7 +30,7 @@ def main(rounds=30, number=200):
         for _ in range(rounds):
             t = time.perf_counter()
             for _ in range(number):
-                b.mod.run_packed(b.mod.PTAB, b.mod.GTAB, xx, b.p, 0, 1, tolv, 1, out)
+                b.mod.run_packed(b.ptab, b.gtab, xx, b.p, 0, 1, tolv, 1, out)
             raw.append((time.perf_counter() - t) / number)
             t = time.perf_counter()
             for _ in range(number):

@@ -88,5 +88,4 @@ def step_map(model, x, *, tol=None, method="DOP853", controller=None, backend="s
 def map_length(model, impacts) -> float:
     """Distance the walker advances in one map: the step length of its footfall (the
     sum over its footfalls for a map that spans several, e.g. a stride)."""
-    lengths = [float(model.step_length(i.state_minus)) for i in impacts if i.footfall]
-    return lengths[0] if len(lengths) == 1 else float(sum(lengths))
+    return float(sum(model.step_length(i.state_minus) for i in impacts if i.footfall))

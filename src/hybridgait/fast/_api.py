@@ -204,10 +204,9 @@ def _bind(model, controller=None, disturbances=()) -> _Bound:
     mod = load(model)
     if mod.HEAD != _HEAD or mod.BAD_START != _BAD_START:
         raise RuntimeError("compiled kernels and hybridgait.fast._api disagree on run_packed's header")
-    ptab, gtab = mod.PTAB, mod.GTAB
-    if not closed and not np.array_equal(_guard_table(hs, names), gtab):
-        raise RuntimeError(f"compiled kernels of {type(model).__name__} disagree with its hybrid "
-                           "system's guard table (directions, kinds, arming, targets, footfalls)")
+    # The guards' directions, kinds, arming, targets and flags come from the model's own
+    # hybrid system; the kernels mirror only its functions (checked by name above).
+    ptab, gtab = mod.PTAB, _guard_table(hs, names)
     if closed:
         # Third column (flags of ``_driver.run``): 1, the closed loop's vector field is NaN
         # where the decoupling matrix is singular, a domain error (the reference raises
@@ -216,13 +215,6 @@ def _bind(model, controller=None, disturbances=()) -> _Bound:
         # are stiff in directions the state does not excite (the swing foot's angle,
         # exactly 0), and on the state's steps Phi would go unstable.
         ptab = np.array([[hs.phases[ph].dim, len(hs.phases[ph].guards), 3] for ph in names], dtype=np.int64)
-        gtab = _guard_table(hs, names)
-        nb = len(guards[-1])
-        for k in range(len(names)):
-            want = mod.GTAB[0, :, :nb].copy()
-            want[3, want[3] >= 0] = k  # the heel strike stays in its force window
-            if not np.array_equal(gtab[k, :, :nb], want):
-                raise RuntimeError("compiled kernels of Biped7 disagree with its hybrid system's guards")
         # 12 joint states, then the law's (super-twisting: 6), as the kernel reads them.
         if not np.array_equal(ptab[:, 0], np.full(len(names), mod.PTAB[0, 0] + controller.n_states)):
             raise RuntimeError("compiled kernels of Biped7 disagree with its hybrid system's phases")

@@ -132,6 +132,12 @@ class PointFootWalker(Walker):
     #: Segments drawn by stick-figure plots and animations (pairs of point names).
     links = (("stance_foot", "hip"), ("hip", "swing_foot"))
 
+    def step_length(self, x_minus) -> float:
+        """Distance along the slope between the feet at a heel strike (model length
+        units): the swing foot's position from the generated ``points``."""
+        c = self._gen.points(list(map(float, x_minus[:2])), self.p)
+        return c[2 * self._gen.POINTS.index("swing_foot")]
+
     def energy(self, x) -> float:
         """Total mechanical energy of a state (model units)."""
         T, V = self._gen.energy(list(map(float, x)), self.p)

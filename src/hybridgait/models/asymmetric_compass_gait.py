@@ -161,12 +161,6 @@ class AsymmetricCompassGait(_legs.PointFootWalker):
         T, V = gen.energy(list(map(float, x)), self.p_stance(stance))
         return T + V
 
-    def step_length(self, x_minus) -> float:
-        """Distance along the slope between the feet at a heel strike, m."""
-        c = gen.points(list(map(float, x_minus[:2])), self.p)
-        i = gen.POINTS.index("swing_foot")
-        return c[2 * i]
-
     def heel_strike(self, x_minus, stance=1):
         """Heel strike ending the step of leg ``stance``: plastic impact with the
         masses in their pre-impact roles, then relabelling (see

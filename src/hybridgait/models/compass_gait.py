@@ -86,12 +86,6 @@ class CompassGait(_legs.PointFootWalker):
         return 20.0 * math.sqrt(self.leg_length / self.g)
 
     # -- physics ------------------------------------------------------------------
-    def step_length(self, x_minus) -> float:
-        """Distance along the slope between the feet at heel strike, m."""
-        c = gen.points(list(map(float, x_minus[:2])), self.p)
-        i = gen.POINTS.index("swing_foot")
-        return c[2 * i]
-
     def heel_strike(self, x_minus) -> ResetResult:
         """Plastic impact of the swing foot, then relabelling of the legs.
 

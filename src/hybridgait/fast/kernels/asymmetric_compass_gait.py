@@ -56,11 +56,7 @@ def acg_reset(ph, i, t, x, p, x_plus, impulse):
 rhs, jac, guards, armed, reset, embed = acg_rhs, acg_jac, legs_guards, legs_armed, acg_reset, identity_embed
 guard = legs_guard
 start_ok, step_length_of, HAS_START_CHECK = legs_start_ok, acg_step_length, True
-# Rows as in legs.GTAB_L.  Phase 0 (leg 1 in stance) ends at leg 2's heel strike, a
-# footfall into phase 1 that does not end the step; phase 1 ends at leg 1's, into
-# phase 0, ending the stride.
+# Phase 0 (leg 1 in stance) ends at leg 2's heel strike, a footfall into phase 1 that
+# does not end the step; phase 1 ends at leg 1's, into phase 0, ending the stride (the
+# model's guard table says so, ``fast._api._guard_table``).
 PTAB = np.array([[4, 4], [4, 4]])
-GTAB = np.array([
-    [[-1, 1, -1, 1], [0, 1, 1, 1], [1, 0, 0, 0], [1, -1, -1, -1], [0, 0, 0, 0], [1, 0, 0, 0]],
-    [[-1, 1, -1, 1], [0, 1, 1, 1], [1, 0, 0, 0], [0, -1, -1, -1], [1, 0, 0, 0], [1, 0, 0, 0]],
-])

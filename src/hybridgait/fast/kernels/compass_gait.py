@@ -2,7 +2,7 @@
 
 A fragment of a composed kernel module (see ``hybridgait.fast._compose``): it
 defines the names the engine calls, ``rhs``, ``jac``, ``guards``, ``armed``,
-``reset``, ``embed`` and the tables ``PTAB``, ``GTAB``.
+``reset``, ``embed`` and the phase table ``PTAB``.
 """
 import math  # noqa: F401
 
@@ -10,7 +10,7 @@ import numpy as np
 
 from hybridgait.models._generated import compass_gait as _gen
 from .common import _inline, _jit, copy_tuple, identity_embed  # fragment  # noqa: F401
-from .legs import GTAB_L, PTAB_L, legs_armed, legs_guard, legs_guards, legs_heel_reset, legs_start_ok  # fragment
+from .legs import PTAB_L, legs_armed, legs_guard, legs_guards, legs_heel_reset, legs_start_ok  # fragment
 
 # -- compass gait ---------------------------------------------------------------------
 cg_rhs_t = _inline(_gen.rhs)
@@ -47,4 +47,4 @@ def cg_reset(ph, i, t, x, p, x_plus, impulse):
 rhs, jac, guards, armed, reset, embed = cg_rhs, cg_jac, legs_guards, legs_armed, cg_reset, identity_embed
 guard = legs_guard
 start_ok, step_length_of, HAS_START_CHECK = legs_start_ok, cg_step_length, True
-PTAB, GTAB = PTAB_L, GTAB_L
+PTAB = PTAB_L

@@ -69,9 +69,7 @@ def legs_heel_reset(flat, x, x_plus, impulse):
     return 0
 
 
-# Rows of a phase's guard table: direction, kind (0 transition, 1 fall, 2 invalid),
-# has an armed rule, target phase, ends the step, is a footfall.
+# Per phase: its dimension and number of guards (the guard table is the model's own,
+# ``fast._api._guard_table``).
 PTAB_L = np.array([[4, 4]])
-GTAB_L = np.array([[[-1, 1, -1, 1], [0, 1, 1, 1], [1, 0, 0, 0], [0, -1, -1, -1], [1, 0, 0, 0],
-                    [1, 0, 0, 0]]])
 

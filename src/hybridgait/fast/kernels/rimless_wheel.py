@@ -2,7 +2,7 @@
 
 A fragment of a composed kernel module (see ``hybridgait.fast._compose``): it
 defines the names the engine calls, ``rhs``, ``jac``, ``guards``, ``armed``,
-``reset``, ``embed`` and the tables ``PTAB``, ``GTAB``.
+``reset``, ``embed`` and the phase table ``PTAB``.
 """
 import math  # noqa: F401
 
@@ -60,9 +60,8 @@ def rw_reset(ph, i, t, x, p, x_plus, impulse):
 
 
 PTAB_R = np.array([[2, 2]])
-GTAB_R = np.array([[[-1, 1], [0, 1], [0, 0], [0, -1], [1, 0], [1, 0]]])
 
 
 rhs, jac, guards, armed, reset, embed = rw_rhs, rw_jac, rw_guards, rw_armed, rw_reset, identity_embed
 guard = rw_guard
-PTAB, GTAB = PTAB_R, GTAB_R
+PTAB = PTAB_R

@@ -2,7 +2,7 @@
 
 A fragment of a composed kernel module (see ``hybridgait.fast._compose``): it
 defines the names the engine calls, ``rhs``, ``jac``, ``guards``, ``armed``,
-``reset``, ``embed`` and the tables ``PTAB``, ``GTAB``.
+``reset``, ``embed`` and the phase table ``PTAB``.
 """
 import math  # noqa: F401
 
@@ -10,7 +10,7 @@ import numpy as np
 
 from hybridgait.models._generated import simplest_walker as _gen
 from .common import _inline, _jit, copy_tuple, identity_embed, plastic_impact  # fragment  # noqa: F401
-from .legs import GTAB_L, PTAB_L, legs_armed, legs_guard, legs_guards, legs_start_ok  # fragment
+from .legs import PTAB_L, legs_armed, legs_guard, legs_guards, legs_start_ok  # fragment
 
 # -- simplest walker ------------------------------------------------------------------
 sw_rhs_t = _inline(_gen.rhs)
@@ -53,4 +53,4 @@ def sw_step_length(x_minus, p):
 rhs, jac, guards, armed, reset, embed = sw_rhs, sw_jac, legs_guards, legs_armed, sw_reset, identity_embed
 guard = legs_guard
 start_ok, step_length_of, HAS_START_CHECK = legs_start_ok, sw_step_length, True
-PTAB, GTAB = PTAB_L, GTAB_L
+PTAB = PTAB_L
