@@ -1,4 +1,5 @@
-"""Analysis of walkers: step maps, limit cycles, Jacobians, continuation, sweeps, basins."""
+"""Analysis of walkers: step maps, limit cycles, Jacobians, continuation, sweeps, basins,
+random terrain."""
 from .accuracy import MapError, step_map_error  # noqa: F401
 from .basin import BASIN_CLASSES, Basin, basin_of_attraction  # noqa: F401
 from .continuation import Bifurcation, Branch, continue_cycles, set_params, switch_branch  # noqa: F401
@@ -8,3 +9,5 @@ from .limit_cycle import LimitCycle, find_limit_cycle, section_jacobian, section
 from .step_map import StepResult, step_map  # noqa: F401
 from .setters import KneedPhysical  # noqa: F401
 from .sweep import closed_loop_guess, default_executor, sweep  # noqa: F401
+from .terrain import (FirstPassage, GaitSensitivity, TerrainWalk, first_passage,  # noqa: F401
+                      gait_sensitivity, gait_sensitivity_norm, terrain_step, walk_terrain)

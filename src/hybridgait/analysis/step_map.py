@@ -62,20 +62,22 @@ _step_map_fast = None
 
 
 def step_map(model, x, *, tol=None, method="DOP853", controller=None, backend="scipy",
-             t0=0.0) -> StepResult:
+             t0=0.0, validate=True) -> StepResult:
     """Apply the step map once to the start-of-step state ``x`` (full layout).
 
     Returns a :class:`StepResult`; a fall or a missing impact is reported in its
-    ``status``, never raised.
+    ``status``, never raised.  ``validate=False`` skips the model's physical check of
+    ``x`` (see :func:`~hybridgait.simulate`).
     """
     tol = DEFAULT_TOLERANCES if tol is None else tol
     if backend == "fast":
         global _step_map_fast
         if _step_map_fast is None:  # imported once: an import statement per call costs a microsecond
             from ..fast import step_map_fast as _step_map_fast
-        return _step_map_fast(model, x, tol=tol, method=method, controller=controller, t0=t0)
+        return _step_map_fast(model, x, tol=tol, method=method, controller=controller, t0=t0,
+                              validate=validate)
     traj = simulate(model, x, steps=1, tol=tol, method=method, controller=controller,
-                    record=False, backend=backend, t0=t0)
+                    record=False, backend=backend, t0=t0, validate=validate)
     n = len(model.state_names)
     if not traj.success:
         return StepResult(False, traj.status, traj.message, np.full(n, np.nan), np.nan, np.nan,

@@ -260,13 +260,13 @@ def run_raw(b: _Bound, x_phase, ph0, steps, tolv, *, want=False, n_rec=0, n_imp=
 
 def simulate_fast(model, x0, *, steps=1, tol=None, method="DOP853", t0=0.0, phase=None,
                   controller=None, disturbances=(), record=True, max_step=np.inf,
-                  max_step_time=None) -> Trajectory:
+                  max_step_time=None, validate=True) -> Trajectory:
     """:func:`hybridgait.simulate` on the compiled backend (same arguments and result)."""
     _check_options(method, max_step, controller, disturbances)
     # Arguments are checked (on the reference's hybrid system, the same phases as the
     # binding's) before any compilation.
     tol, x0, phase_names, name, limit = prepare_run(model, _system(model, controller, disturbances),
-                                                    x0, steps, tol, phase, max_step_time)
+                                                    x0, steps, tol, phase, max_step_time, validate)
     b = bind(model, controller, disturbances)
     hs = b.hs
     nf = b.nf
@@ -420,7 +420,7 @@ def _tolv_cached(b, tol, t0):
     return v
 
 
-def step_map_fast(model, x, *, tol=None, method="DOP853", controller=None, t0=0.0):
+def step_map_fast(model, x, *, tol=None, method="DOP853", controller=None, t0=0.0, validate=True):
     """:func:`hybridgait.step_map` on the compiled backend, without building a Trajectory.
 
     Everything that depends on the model alone (initial phase, layout, limits, buffer
@@ -435,9 +435,9 @@ def step_map_fast(model, x, *, tol=None, method="DOP853", controller=None, t0=0.
     x = np.asarray(x, dtype=float)
     # check_state's checks; it runs (and raises with its message) only when one fails.
     if x.shape != (nf,) or not all(map(math.isfinite, x.tolist())):
-        x = check_state(model, x)
-    check = b.check
-    if b.validate is not None and not check:
+        x = check_state(model, x, validate=validate)
+    check = b.check if validate else 0
+    if validate and b.validate is not None and not check:
         b.validate(x, "x0")
     t0 = float(t0)
     # _to_kernel inlined for the common case (a full-width contiguous state): this is

@@ -10,21 +10,22 @@ from .trajectory import Impact, Trajectory
 __all__ = ["simulate", "check_state", "prepare_run"]
 
 
-def check_state(model, x0, name="x0"):
-    """Validate a full-layout state: shape and finiteness, raising ``ValueError``."""
+def check_state(model, x0, name="x0", validate=True):
+    """Validate a full-layout state: shape and finiteness, then (``validate``) the
+    model's physical check ``validate_state``; raises ``ValueError``."""
     x = np.asarray(x0, dtype=float)
     n = len(model.state_names)
     if x.shape != (n,):
         raise ValueError(f"{name} must have shape ({n},) = {model.state_names}, got {x.shape}")
     if not np.isfinite(x).all():
         raise ValueError(f"{name} must be finite, got {x}")
-    validate = getattr(model, "validate_state", None)
-    if validate is not None:
-        validate(x, name)
+    check = getattr(model, "validate_state", None) if validate else None
+    if check is not None:
+        check(x, name)
     return x
 
 
-def prepare_run(model, hs, x0, steps, tol, phase, max_step_time):
+def prepare_run(model, hs, x0, steps, tol, phase, max_step_time, validate=True):
     """Validate the arguments of a simulation (shared by both backends).
 
     Returns ``(tol, x0, phase_names, initial_phase, step_time_limit)``; raises
@@ -33,7 +34,7 @@ def prepare_run(model, hs, x0, steps, tol, phase, max_step_time):
     if not (isinstance(steps, (int, np.integer)) and steps >= 1):
         raise ValueError(f"steps must be an integer >= 1, got {steps!r}")
     tol = DEFAULT_TOLERANCES if tol is None else tol
-    x0 = check_state(model, x0)
+    x0 = check_state(model, x0, validate=validate)
     phase_names = tuple(hs.phases)
     name = hs.initial_phase if phase is None else phase
     if name not in hs.phases:
@@ -52,7 +53,7 @@ def _system(model, controller, disturbances):
 
 def simulate(model, x0, *, steps=1, tol: Tolerances | None = None, method="DOP853", t0=0.0,
              phase=None, controller=None, disturbances=(), record=True, max_step=np.inf,
-             max_step_time=None, backend="scipy") -> Trajectory:
+             max_step_time=None, backend="scipy", validate=True) -> Trajectory:
     """Simulate ``steps`` steps of a walker from the full-layout state ``x0``.
 
     Parameters
@@ -83,6 +84,12 @@ def simulate(model, x0, *, steps=1, tol: Tolerances | None = None, method="DOP85
         ``"scipy"``: the reference backend.  ``"fast"``: the compiled backend
         (:mod:`hybridgait.fast`, the optional extra ``fast``; DOP853 only, no
         ``max_step``), same numbers to rounding; see ``docs/performance.md``.
+    validate : bool
+        Run the model's physical start-state check (``validate_state``: no foot below
+        the ground in front, ...).  ``False`` keeps only the shape and finiteness
+        checks, for start states that are physical on ground the model does not
+        describe: :mod:`hybridgait.analysis.terrain` starts steps on a new ramp, where
+        the trailing foot lies below the new ramp's extension behind the stance foot.
 
     Returns
     -------
@@ -101,11 +108,12 @@ def simulate(model, x0, *, steps=1, tol: Tolerances | None = None, method="DOP85
 
         return simulate_fast(model, x0, steps=steps, tol=tol, method=method, t0=t0, phase=phase,
                              controller=controller, disturbances=disturbances, record=record,
-                             max_step=max_step, max_step_time=max_step_time)
+                             max_step=max_step, max_step_time=max_step_time, validate=validate)
     if backend != "scipy":
         raise ValueError(f"backend must be 'scipy' or 'fast', got {backend!r}")
     hs = _system(model, controller, disturbances)
-    tol, x0, phase_names, name, limit = prepare_run(model, hs, x0, steps, tol, phase, max_step_time)
+    tol, x0, phase_names, name, limit = prepare_run(model, hs, x0, steps, tol, phase, max_step_time,
+                                                    validate)
 
     ts, xs, ps, impacts = [], [], [], []
     t, x_phase = float(t0), hs.phases[name].from_full(x0)

@@ -129,6 +129,7 @@ class PointFootWalker(Walker):
 
     _gen = None
     state_names = STATE
+    slope_angles = ("th_st", "th_sw")
     #: Segments drawn by stick-figure plots and animations (pairs of point names).
     links = (("stance_foot", "hip"), ("hip", "swing_foot"))
 

@@ -45,6 +45,10 @@ class Walker:
 
     state_names: tuple = ()
     length_fields: tuple = ()
+    #: State entries that are angles measured from the slope normal (all the passive
+    #: walkers' absolute link angles); empty for a model whose state is not tied to a
+    #: slope.  :meth:`on_ramp` and the terrain analysis use it.
+    slope_angles: tuple = ()
     #: Parameters that scale like an acceleration (g): unchanged by ``scaled``.
     time_unit = "s"
     length_unit = "m"
@@ -63,6 +67,24 @@ class Walker:
         ``k``, step time and speed by ``sqrt(k)``."""
         check_positive("k", k)
         return self.with_params(**{f: getattr(self, f) * k for f in self.length_fields})
+
+    def on_ramp(self, x, dgamma) -> np.ndarray:
+        """The state ``x`` (angles from the normal of this walker's slope ``gamma``)
+        described from the normal of a ramp ``dgamma`` rad steeper, through the stance
+        foot: the same configuration and velocities.
+
+        The angles in :attr:`slope_angles` gain ``dgamma`` (angles are counter-clockwise
+        and the walker moves downhill, so a steeper ramp's normal is turned clockwise);
+        rates are unchanged.  ``on_ramp(on_ramp(x, d), -d)`` is ``x``, and the energy
+        of ``x`` on slope ``gamma`` equals that of ``on_ramp(x, d)`` on ``gamma + d``.
+        """
+        if not self.slope_angles:
+            raise ValueError(f"{type(self).__name__} has no state angles measured from a slope "
+                             "normal: it cannot be put on a ramp of another slope")
+        check_finite("dgamma", dgamma)
+        y = np.array(x, dtype=float)
+        y[[self.state_names.index(n) for n in self.slope_angles]] += dgamma
+        return y
 
     @property
     def params(self) -> dict:

@@ -187,6 +187,7 @@ class KneedWalker(Walker):
     g: float = 9.81  # m/s^2
 
     state_names = STATE
+    slope_angles = ("th1", "th2", "th3")
     length_fields = ("a1",)
     links = (("stance_foot", "hip"), ("hip", "swing_knee"), ("swing_knee", "swing_foot"))
     time_unit = "sqrt(a1/g)"

@@ -46,6 +46,7 @@ class RimlessWheel(Walker):
     g: float = 9.81  # m/s^2
 
     state_names = ("th", "dth")
+    slope_angles = ("th",)
     length_fields = ("l",)
     links = (("stance_foot", "hub"), ("hub", "front_foot"))
 

@@ -1,0 +1,464 @@
+"""Walking on uneven ground: every step on a ramp of its own slope.
+
+Terrain model
+    The ground under step ``k`` is a straight ramp of slope ``gamma_k`` through that
+    step's stance foot; the swing foot lands on it and the next ramp starts there:
+    piecewise-straight ground with a kink at every footfall, the stochastic slopes of
+    Byl and Tedrake (2009, "Metastable walking machines") and the irregular slopes of
+    Su and Dingwell (2007).  A step on ramp ``gamma_k`` is the walker's own step map
+    at ``gamma = gamma_k``, started from the same configuration and velocities
+    described on that ramp (:meth:`~hybridgait.models.base.Walker.on_ramp`).  One
+    ramp per step map: for :class:`~hybridgait.models.AsymmetricCompassGait`, whose
+    step map is a stride, both footfalls of a stride share a ramp.
+
+Frame
+    States are given relative to the walker's *nominal* slope ``model.gamma``:
+    ``s_k`` is the start-of-step state of step ``k`` with its angles measured from the
+    normal of ``model.gamma``.  With ``d_k = gamma_k - model.gamma`` and ``P_g`` the
+    step map at slope ``g``,
+
+    ``s_{k+1} = F(s_k, d_k) = on_ramp(P_{gamma + d_k}(on_ramp(s_k, d_k)), -d_k)``.
+
+    ``F`` depends on the current ramp only (the state carries where the last foot
+    landed), ``F(s, 0)`` is the step map, and a gait's fixed point is ``F``'s.
+
+Linearization (:func:`gait_sensitivity`)
+    At a period-one gait ``s*``: ``ds_{k+1} = A ds_k + B d_k`` and, for the gait
+    indicators ``g_k`` (step time, step length, ...), ``dg_k = C ds_k + D d_k``.  The
+    gait sensitivity norm of Hobbelen and Wisse (2007) is the 2-norm of the
+    indicators' response to one unit slope disturbance over all later steps,
+    ``GSN^2 = |D|^2 + trace(C W C')`` with ``W = sum_j A^j B B' A'^j`` (the discrete
+    Lyapunov equation ``W = A W A' + B B'``); ``sigma^2 W`` is also the stationary
+    covariance of ``s_k`` under independent slope noise of standard deviation
+    ``sigma`` (small ``sigma``).
+
+First passage (:func:`first_passage`)
+    Monte Carlo walks on slopes ``gamma + sigma * N(0, 1)``, independent per step,
+    until the walker falls or ``max_steps`` steps are done.  The mean first-passage
+    time (MFPT, steps) is estimated with a constant per-step failure probability (the
+    metastable regime of Byl and Tedrake), censored walks included.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..hybrid.simulate import check_state
+from ..hybrid.tolerances import DEFAULT_TOLERANCES
+from .jacobian import fd_jacobian
+from .step_map import StepResult, step_map
+
+__all__ = ["TerrainWalk", "walk_terrain", "terrain_step", "GaitSensitivity", "gait_sensitivity",
+           "gait_sensitivity_norm", "FirstPassage", "first_passage", "INDICATORS"]
+
+#: Gait indicators available besides the state components (model units).
+INDICATORS = ("step_time", "step_length")
+
+#: Walk endings counted as failures by :class:`FirstPassage` (a ``"failed"``
+#: integration is censored instead: it says nothing about the walker).
+FAILURES = ("fell", "no_impact", "invalid")
+
+
+def _check_model(model):
+    if not getattr(model, "slope_angles", ()) or not hasattr(model, "gamma"):
+        raise ValueError(f"{type(model).__name__} does not walk on a slope (no gamma and slope "
+                         "angles): terrain analysis needs a passive slope walker")
+
+
+def terrain_step(model, s, dgamma, *, tol=None, method="DOP853", backend="scipy") -> StepResult:
+    """One step on a ramp ``dgamma`` rad steeper than ``model.gamma`` (:math:`F(s, d)`).
+
+    ``s`` and the returned ``state`` are start-of-step states in the nominal slope's
+    frame (module docstring); ``step_length`` is measured along the ramp.  A fall is a
+    status, never an exception; a ramp outside ``(-pi/2, pi/2)`` raises ``ValueError``.
+    """
+    _check_model(model)
+    m = model.with_params(gamma=model.gamma + float(dgamma)) if dgamma else model
+    # The start state was checked on the ramp it landed on (check_state below, or the
+    # previous step's impact); on the new ramp the trailing foot lies below the ramp's
+    # extension behind the stance foot, so the model's one-slope check does not apply.
+    r = step_map(m, model.on_ramp(s, dgamma), tol=tol, method=method, backend=backend,
+                 validate=False)
+    if not r.success:
+        return r
+    return StepResult(True, r.status, r.message, model.on_ramp(r.state, -dgamma), r.step_time,
+                      r.step_length, r.impacts, r.nfev)
+
+
+@dataclass(frozen=True)
+class TerrainWalk:
+    """A walk over a given sequence of ramps.
+
+    Attributes
+    ----------
+    slopes : ndarray (K,)
+        Slope of each step's ramp, rad.
+    states : ndarray (k + 1, n)
+        Start-of-step states in the nominal slope's frame: the start state, then the
+        state after each of the ``k`` completed steps.
+    step_times, step_lengths : ndarray (k,)
+        Of the completed steps (model units; lengths along each step's ramp).
+    status, message : str
+        ``"completed"`` if all ``K`` steps were taken, else the failing step's status
+        (``"fell"``, ``"no_impact"``, ...) and its message.
+    """
+
+    slopes: np.ndarray
+    states: np.ndarray
+    step_times: np.ndarray
+    step_lengths: np.ndarray
+    status: str
+    message: str
+
+    @property
+    def success(self) -> bool:
+        return self.status == "completed"
+
+    @property
+    def steps_done(self) -> int:
+        return len(self.step_times)
+
+
+def walk_terrain(model, x0, slopes, *, tol=None, method="DOP853", backend="scipy") -> TerrainWalk:
+    """Walk from ``x0`` (a start-of-step state on ``model.gamma``, or a
+    :class:`~hybridgait.LimitCycle`) over ramps of slopes ``slopes`` (rad, one per
+    step), stopping at the first step that does not complete."""
+    _check_model(model)
+    s = check_state(model, getattr(x0, "state", x0), "x0")
+    g = np.asarray(slopes, dtype=float).ravel()
+    if g.size == 0 or not np.all(np.abs(g) < math.pi / 2):
+        raise ValueError(f"slopes must be a non-empty sequence of slopes in (-pi/2, pi/2) rad, got {g}")
+    states, times, lengths = [s], [], []
+    status, message = "completed", f"{g.size} step(s) completed"
+    for k, gk in enumerate(g):
+        r = terrain_step(model, states[-1], gk - model.gamma, tol=tol, method=method,
+                         backend=backend)
+        if not r.success:
+            status, message = r.status, f"step {k} (ramp {gk:.6g} rad): {r.message}"
+            break
+        states.append(r.state)
+        times.append(r.step_time)
+        lengths.append(r.step_length)
+    return TerrainWalk(g, np.array(states), np.array(times), np.array(lengths), status, message)
+
+
+def _indicator_index(model, names):
+    allowed = INDICATORS + tuple(model.state_names)
+    bad = [n for n in names if n not in allowed]
+    if bad or not names:
+        raise ValueError(f"indicators must be a non-empty selection of {allowed}, got {list(names)}")
+    return [allowed.index(n) for n in names]
+
+
+@dataclass(frozen=True)
+class GaitSensitivity:
+    """Step-to-step linearization of a gait under slope disturbances.
+
+    ``ds_{k+1} = A ds_k + B d_k``, ``dg_k = C ds_k + D d_k`` (module docstring), with
+    ``s`` the full start-of-step state in the nominal slope's frame, ``d`` the ramp's
+    slope minus the nominal slope (rad) and ``g`` the indicators ``indicators``.
+
+    Attributes
+    ----------
+    state : ndarray (n,)
+        The gait's start-of-step state ``s*``.
+    A : ndarray (n, n)
+        Full-state step Jacobian (its nonzero eigenvalues are the gait's multipliers).
+    B : ndarray (n,)
+        Response of the next start state to the ramp's slope, per rad.
+    C : ndarray (m, n), D : ndarray (m,)
+        Response of the indicators of a step to its start state and to its ramp.
+    indicators : tuple of str
+        ``"step_time"``, ``"step_length"`` and the state components, in row order.
+    """
+
+    state: np.ndarray
+    A: np.ndarray
+    B: np.ndarray
+    C: np.ndarray
+    D: np.ndarray
+    indicators: tuple
+    model: object = field(default=None, repr=False, compare=False)
+
+    @property
+    def spectral_radius(self) -> float:
+        return float(np.max(np.abs(np.linalg.eigvals(self.A))))
+
+    def _rows(self, indicators):
+        if indicators is None:
+            return list(range(len(self.indicators)))
+        bad = [n for n in indicators if n not in self.indicators]
+        if bad or not indicators:
+            raise ValueError(f"indicators must be a non-empty selection of {self.indicators}, "
+                             f"got {list(indicators)}")
+        return [self.indicators.index(n) for n in indicators]
+
+    def impulse_response(self, steps, indicators=None) -> np.ndarray:
+        """Indicator deviations of steps ``0 .. steps-1`` after one unit slope
+        disturbance of step 0, per rad: ``(steps, m)``; row 0 is ``D``, row ``k`` is
+        ``C A^(k-1) B``."""
+        if not (isinstance(steps, (int, np.integer)) and steps >= 1):
+            raise ValueError(f"steps must be an integer >= 1, got {steps!r}")
+        rows = self._rows(indicators)
+        out = np.empty((steps, len(rows)))
+        out[0] = self.D[rows]
+        ds = self.B.copy()
+        for k in range(1, steps):
+            out[k] = self.C[rows] @ ds
+            ds = self.A @ ds
+        return out
+
+    def gramian(self) -> np.ndarray:
+        """``W = sum_j A^j B B' A'^j`` (the stationary state covariance per rad^2 of
+        slope variance); raises ``ValueError`` for an unstable gait (infinite sum)."""
+        from scipy.linalg import solve_discrete_lyapunov
+
+        if not self.spectral_radius < 1.0:
+            raise ValueError(f"the gait is not stable (spectral radius {self.spectral_radius:.6g} "
+                             ">= 1): its response to slope disturbances does not decay")
+        return solve_discrete_lyapunov(self.A, np.outer(self.B, self.B))
+
+    def norm(self, indicators=None) -> float:
+        """The gait sensitivity norm (Hobbelen and Wisse 2007) for ``indicators`` (all
+        by default): ``sqrt(|D|^2 + trace(C W C'))``, in indicator units per rad."""
+        rows = self._rows(indicators)
+        C, D = self.C[rows], self.D[rows]
+        return float(math.sqrt(D @ D + np.trace(C @ self.gramian() @ C.T)))
+
+    def stationary_std(self, sigma) -> dict:
+        """Standard deviations of the indicators and the state under independent slope
+        noise of standard deviation ``sigma`` (rad), to first order in ``sigma``."""
+        if not (isinstance(sigma, (int, float, np.floating)) and sigma >= 0):
+            raise ValueError(f"sigma must be a number >= 0 rad, got {sigma!r}")
+        W = self.gramian()
+        var_g = np.einsum("ij,jk,ik->i", self.C, W, self.C) + self.D ** 2
+        names = tuple(self.indicators)
+        out = dict(zip(names, sigma * np.sqrt(var_g)))
+        for name, v in zip(self.model.state_names if self.model is not None else (), np.diag(W)):
+            out.setdefault(name, sigma * math.sqrt(v))
+        return out
+
+
+def gait_sensitivity(model, cycle, *, indicators=INDICATORS, tol=None, method="DOP853",
+                     backend="scipy", step=None) -> GaitSensitivity:
+    """Linearize the terrain step map ``F`` at a period-one gait ``cycle``.
+
+    ``A``, ``B`` and the step-time and step-length rows of ``C`` and ``D`` are central
+    differences of ``F`` in the start state and in the ramp's slope, with step
+    ``step * max(1, |entry|)`` (``step`` defaults to ``tol.fd_step = sqrt(rtol)``,
+    the library's rule for step-map Jacobians: about ``sqrt(rtol)`` relative error).
+    A state component as an indicator is the step's start state (``C`` row of the
+    identity, ``D = 0``).
+    """
+    _check_model(model)
+    if getattr(cycle, "period", 1) != 1:
+        raise ValueError(f"gait_sensitivity needs a period-one gait, got period {cycle.period}")
+    if hasattr(cycle, "success") and not cycle.success:
+        raise ValueError(f"gait_sensitivity needs a converged gait: {cycle.message}")
+    s = check_state(model, getattr(cycle, "state", cycle), "cycle")
+    rows = _indicator_index(model, tuple(indicators))
+    tol = DEFAULT_TOLERANCES if tol is None else tol
+    n = s.size
+
+    def outputs(u):
+        r = terrain_step(model, u[:n], u[n], tol=tol, method=method, backend=backend)
+        if not r.success:
+            raise ValueError(f"gait_sensitivity: a perturbed step did not complete ({r.message}); "
+                             "use a smaller step")
+        return np.concatenate([r.state, [r.step_time, r.step_length]])
+
+    J = fd_jacobian(outputs, np.append(s, 0.0), step=tol.fd_step if step is None else step)
+    full = np.vstack([J[n:], np.hstack([np.eye(n), np.zeros((n, 1))])])
+    return GaitSensitivity(s, J[:n, :n], J[:n, n], full[rows, :n], full[rows, n],
+                           tuple(indicators), model)
+
+
+def gait_sensitivity_norm(model, cycle, *, indicators=INDICATORS, **kwargs) -> float:
+    """Hobbelen and Wisse's (2007) gait sensitivity norm of ``cycle`` for slope
+    disturbances (indicator units per rad): :meth:`GaitSensitivity.norm`."""
+    return gait_sensitivity(model, cycle, indicators=indicators, **kwargs).norm()
+
+
+@dataclass(frozen=True)
+class FirstPassage:
+    """Monte Carlo first-passage times of walks on random slopes.
+
+    Walker ``i`` walks on slopes ``gamma + sigma * z`` with ``z`` the standard normal
+    stream of ``numpy.random.default_rng([seed, i])``, one draw per step, so a walk
+    is reproducible from ``(seed, i)`` alone, on either backend.
+
+    Attributes
+    ----------
+    steps : ndarray of int (N,)
+        Steps each walk completed.
+    status : ndarray of str (N,)
+        ``"survived"`` (``max_steps`` steps), ``"interrupted"`` (stopped by the user),
+        or the status of the step that ended the walk: ``"fell"``, ``"no_impact"``,
+        ``"invalid"`` (failures, see :data:`FAILURES`) or ``"failed"`` (integration
+        failure: censored, not counted as a fall).
+    reasons : ndarray of str (N,)
+        The message of the step that ended the walk (empty for survivors).
+    sigma, gamma : float
+        Slope standard deviation and mean, rad.
+    max_steps, seed : int
+    interrupted : bool
+        The run was stopped (``KeyboardInterrupt``) and these are partial results:
+        every walk still going is censored at the steps it had completed.
+    """
+
+    steps: np.ndarray
+    status: np.ndarray
+    reasons: np.ndarray
+    sigma: float
+    gamma: float
+    max_steps: int
+    seed: int
+    interrupted: bool = False
+
+    @property
+    def walkers(self) -> int:
+        return int(self.steps.size)
+
+    @property
+    def failed(self) -> np.ndarray:
+        """Walks that ended in a failure (a fall, no impact, an invalid step)."""
+        return np.isin(self.status, FAILURES)
+
+    @property
+    def failures(self) -> int:
+        return int(np.sum(self.failed))
+
+    @property
+    def attempts(self) -> int:
+        """Steps attempted: completed steps plus each failing step."""
+        return int(np.sum(self.steps)) + self.failures
+
+    @property
+    def mfpt(self) -> float:
+        """Mean first-passage time, steps: ``attempts / failures`` (the maximum
+        likelihood estimate for a constant per-step failure probability with censored
+        walks); ``inf`` if no walk failed (see :meth:`mfpt_interval` for a bound)."""
+        return self.attempts / self.failures if self.failures else math.inf
+
+    def mfpt_interval(self, confidence=0.95) -> tuple:
+        """Two-sided ``confidence`` interval of the MFPT (steps), from the chi-square
+        interval of an exponential mean with ``failures`` events in ``attempts``
+        steps; the upper end is ``inf`` with no failure."""
+        from scipy.stats import chi2
+
+        if not (isinstance(confidence, float) and 0 < confidence < 1):
+            raise ValueError(f"confidence must be a float in (0, 1), got {confidence!r}")
+        a, f = 2.0 * self.attempts, self.failures
+        lo = a / chi2.ppf(0.5 + confidence / 2, 2 * f + 2)
+        hi = a / chi2.ppf(0.5 - confidence / 2, 2 * f) if f else math.inf
+        return float(lo), float(hi)
+
+    def survival(self) -> tuple:
+        """Kaplan-Meier estimate of the probability to complete ``k`` steps:
+        ``(k, S)`` for ``k = 0 .. max(steps) + 1``.  A straight line in ``log S`` is
+        the metastable (geometric) regime the MFPT estimate assumes."""
+        k = np.arange(int(self.steps.max(initial=0)) + 2)
+        S = np.ones(k.size)
+        fail = self.failed
+        for j in range(1, k.size):
+            at_risk = np.sum(self.steps >= j) + np.sum((self.steps == j - 1) & fail)
+            died = np.sum((self.steps == j - 1) & fail)
+            S[j] = S[j - 1] * (1.0 - died / at_risk) if at_risk else S[j - 1]
+        return k, S
+
+
+def _check_count(name, v, low=1):
+    if not (isinstance(v, (int, np.integer)) and not isinstance(v, bool) and v >= low):
+        raise ValueError(f"{name} must be an integer >= {low}, got {v!r}")
+
+
+def first_passage(model, start, *, sigma, walkers=100, max_steps=1000, seed=0, backend="scipy",
+                  tol=None, method="DOP853", workers=2) -> FirstPassage:
+    """Walk ``walkers`` walkers from ``start`` on independent Gaussian slopes until
+    they fall or complete ``max_steps`` steps.
+
+    Parameters
+    ----------
+    model : passive slope walker; its ``gamma`` is the mean slope
+    start : LimitCycle or array_like
+        Start-of-step state on ``model.gamma`` (normally the gait under study).
+    sigma : float
+        Standard deviation of each step's ramp slope, rad; ``|gamma| + 8 sigma`` must
+        stay below ``pi/2`` so that no drawn ramp is vertical.
+    walkers, max_steps, seed : int
+    backend : {"scipy", "fast"}
+        ``"fast"`` runs every step of all walks still going as one compiled batch
+        (:func:`hybridgait.fast.step_map_batch`, ``workers`` threads) and replays only
+        the failing steps singly, for their messages.
+
+    Returns
+    -------
+    FirstPassage
+        Interrupting the run (Ctrl-C) returns the walks so far, ``interrupted=True``.
+    """
+    _check_model(model)
+    if not (isinstance(sigma, (int, float, np.floating)) and not isinstance(sigma, bool)
+            and math.isfinite(sigma) and sigma >= 0):
+        raise ValueError(f"sigma must be a finite number >= 0 rad, got {sigma!r}")
+    if not abs(model.gamma) + 8.0 * sigma < math.pi / 2:
+        raise ValueError(f"sigma must be < (pi/2 - |gamma|) / 8 = {(math.pi / 2 - abs(model.gamma)) / 8:.6g} "
+                         f"rad (no drawn ramp near vertical), got {sigma!r}")
+    _check_count("walkers", walkers)
+    _check_count("max_steps", max_steps)
+    _check_count("seed", seed, 0)
+    if backend not in ("scipy", "fast"):
+        raise ValueError(f"backend must be 'scipy' or 'fast', got {backend!r}")
+    s0 = check_state(model, getattr(start, "state", start), "start")
+    idx = [model.state_names.index(n) for n in model.slope_angles]
+    S = np.tile(s0, (walkers, 1))
+    steps = np.zeros(walkers, dtype=np.int64)
+    status = np.full(walkers, "survived", dtype=object)
+    reasons = np.full(walkers, "", dtype=object)
+    alive = np.ones(walkers, dtype=bool)
+    rngs = [np.random.default_rng([seed, i]) for i in range(walkers)]
+    block = min(max_steps, 256)
+    noise = np.empty((walkers, block))
+    interrupted = False
+
+    def end(i, r, k):
+        alive[i] = False
+        status[i], reasons[i] = r.status, f"step {k}: {r.message}"
+
+    try:
+        for k in range(max_steps):
+            rows = np.nonzero(alive)[0]
+            if rows.size == 0:
+                break
+            if k % block == 0:  # the next draws of each walk still going
+                for i in rows:
+                    noise[i] = rngs[i].standard_normal(block)
+            d = sigma * noise[rows, k % block]
+            if backend == "fast":
+                from ..fast import step_map_batch
+
+                X = S[rows].copy()
+                X[:, idx] += d[:, None]
+                res = step_map_batch(model, X, params={"gamma": model.gamma + d}, tol=tol,
+                                     workers=workers)
+                ok = res.success
+                good = rows[ok]
+                S[good] = res.states[ok, 0]
+                S[np.ix_(good, idx)] -= d[ok, None]
+                steps[good] += 1
+                for i, di in zip(rows[~ok], d[~ok]):  # replayed for the message
+                    end(i, terrain_step(model, S[i], di, tol=tol, backend="fast"), k)
+            else:
+                for i, di in zip(rows, d):
+                    r = terrain_step(model, S[i], di, tol=tol, method=method)
+                    if r.success:
+                        S[i] = r.state
+                        steps[i] += 1
+                    else:
+                        end(i, r, k)
+    except KeyboardInterrupt:
+        interrupted = True
+        status[alive & (steps < max_steps)] = "interrupted"
+    return FirstPassage(steps, status, reasons, float(sigma), float(model.gamma), int(max_steps),
+                        int(seed), interrupted)
