@@ -194,3 +194,25 @@ def test_failed_computation_exits_1(capsys):
     # Thrown backwards: the walker falls; the result is printed and the exit code is 1.
     assert cli.main(["simulate", "compass", "--x0", "0.3,-0.3,5,0", "--no-progress"]) == 1
     assert "fell" in capsys.readouterr().out
+
+
+def test_terrain_matches_the_api_and_saves(tmp_path):
+    from hybridgait.analysis import first_passage, gait_sensitivity_norm
+
+    rc, out, err = run("terrain", "rimless", "--sigma", "0.01", "--walkers", "8", "--max-steps", "120",
+                       "--seed", "2", "--save", tmp_path / "fp.json", "--json")
+    assert rc == 0, err
+    doc = json.loads(out)["first_passage"]
+    model = hg.RimlessWheel()
+    cycle = hg.find_limit_cycle(model)
+    ref = first_passage(model, cycle, sigma=0.01, walkers=8, max_steps=120, seed=2)
+    assert (doc["failures"], doc["attempts"]) == (ref.failures, ref.attempts)
+    assert json.loads(out)["gait_sensitivity_norm"] == pytest.approx(
+        gait_sensitivity_norm(model, cycle), rel=1e-9)
+    saved = hg.load(tmp_path / "fp.json")
+    np.testing.assert_array_equal(saved.steps, ref.steps)
+    assert type(saved.model) is hg.RimlessWheel
+    rc, out, err = run("terrain", "biped7", "--sigma", "0.01")
+    assert rc == 2 and "passive slope walker" in err
+    rc, out, err = run("terrain", "rimless", "--sigma", "-1")
+    assert rc == 2 and "sigma must be" in err

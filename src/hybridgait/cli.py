@@ -7,6 +7,7 @@
     hybridgait simulate kneed --steps 10 --animate walk.gif
     hybridgait continue kneed --param gamma --to 0.12 --plot diagram.png
     hybridgait sweep simplest --grid gamma=0.004:0.015:12 --out table.json
+    hybridgait terrain compass --sigma 0.003 --backend fast   # falls on random slopes
     hybridgait show cycle.json                         # a saved result
 
 Every model parameter is an option (``--gamma 0.05``, ``--mH 12``).  ``--json``
@@ -462,6 +463,39 @@ def cmd_sweep(args, extra):
     return 0
 
 
+def cmd_terrain(args, extra):
+    import hybridgait as hg
+    from .analysis.terrain import first_passage, gait_sensitivity
+
+    _check_out(args.save, _RESULT_SUFFIXES, "--save")
+    model = build_model(args.model, extra)
+    if not getattr(model, "slope_angles", ()):
+        raise CliError(f"terrain needs a passive slope walker, not {args.model!r}")
+    tol = _tolerances(args)
+    cycle = hg.find_limit_cycle(model, _start_state(model, None), tol=tol, backend=args.backend)
+    if not cycle.success:
+        _emit(args, {"model": _model_json(args.model, model), "cycle": _cycle_json(cycle)},
+              repr(cycle))
+        return 1
+    gsn = None
+    if cycle.stable:
+        gsn = gait_sensitivity(model, cycle, tol=tol, backend=args.backend).norm()
+    fp = first_passage(model, cycle, sigma=args.sigma, walkers=args.walkers, max_steps=args.max_steps,
+                       seed=args.seed, backend=args.backend, tol=tol)
+    if args.save:
+        hg.save(fp, args.save)
+    lo, hi = fp.mfpt_interval()
+    payload = {"model": _model_json(args.model, model), "cycle": _cycle_json(cycle),
+               "gait_sensitivity_norm": _num(gsn) if gsn is not None else None,
+               "first_passage": {"sigma": fp.sigma, "walkers": fp.walkers, "max_steps": fp.max_steps,
+                                 "seed": fp.seed, "failures": fp.failures, "attempts": fp.attempts,
+                                 "mfpt": _num(fp.mfpt), "interval_95": [_num(lo), _num(hi)],
+                                 "interrupted": fp.interrupted}}
+    gsn_text = f"{gsn:.6g} per rad" if gsn is not None else "none (the gait is unstable)"
+    _emit(args, payload, f"{cycle!r}\ngait sensitivity norm (step time, step length): {gsn_text}\n{fp!r}")
+    return 0
+
+
 def cmd_show(args, extra):
     if extra:
         raise CliError(f"unexpected argument {extra[0]!r}")
@@ -551,6 +585,17 @@ def _parser():
     sp.add_argument("--plot", help="stability map (2-D) or step time (1-D) figure")
     sp.add_argument("--no-progress", action="store_true", dest="no_progress")
     sp.set_defaults(func=cmd_sweep)
+
+    sp = sub.add_parser("terrain", help="falls on random slopes: mean first-passage time")
+    common(sp)
+    backend(sp)
+    sp.add_argument("--sigma", type=float, required=True,
+                    help="standard deviation of each step's slope, rad")
+    sp.add_argument("--walkers", type=int, default=100)
+    sp.add_argument("--max-steps", type=int, default=1000, dest="max_steps")
+    sp.add_argument("--seed", type=int, default=0)
+    sp.add_argument("--save", help="write the first-passage result (.json, .npz or .h5)")
+    sp.set_defaults(func=cmd_terrain)
 
     sp = sub.add_parser("show", help="print a saved result")
     sp.add_argument("path")

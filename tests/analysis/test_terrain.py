@@ -296,3 +296,22 @@ def test_walk_terrain_rejects_bad_slopes(compass, compass_cycle):
         walk_terrain(compass, compass_cycle, [0.05, 2.0])
     with pytest.raises(ValueError, match="slopes must be"):
         walk_terrain(compass, compass_cycle, [])
+
+
+@pytest.mark.parametrize("suffix", [".json", ".npz"])
+def test_results_round_trip_on_disk(wheel, tmp_path, suffix):
+    m, cycle = wheel
+    fp = first_passage(m, cycle, sigma=0.01, walkers=5, max_steps=50, seed=4)
+    gs = gait_sensitivity(m, cycle)
+    w = walk_terrain(m, cycle, m.gamma + 0.01 * np.arange(3))
+    for obj in (fp, gs, w):
+        hg.save(obj, tmp_path / f"r{suffix}")
+        back = hg.load(tmp_path / f"r{suffix}")
+        assert type(back) is type(obj)
+    hg.save(fp, tmp_path / f"fp{suffix}")
+    f2 = hg.load(tmp_path / f"fp{suffix}")
+    np.testing.assert_array_equal(f2.steps, fp.steps)
+    assert list(f2.status) == list(fp.status) and f2.mfpt == fp.mfpt and f2.model == m
+    hg.save(gs, tmp_path / f"gs{suffix}")
+    assert hg.load(tmp_path / f"gs{suffix}").norm() == gs.norm()
+    assert "mfpt=" in repr(fp) and "gsn=" in repr(gs) and "First passage" in fp._repr_html_()

@@ -182,6 +182,14 @@ class GaitSensitivity:
     indicators: tuple
     model: object = field(default=None, repr=False, compare=False)
 
+    def __repr__(self):
+        try:
+            gsn = f"{self.norm():.6g}"
+        except ValueError:
+            gsn = "none (unstable)"
+        return (f"GaitSensitivity(indicators={self.indicators}, gsn={gsn} per rad, "
+                f"spectral_radius={self.spectral_radius:.4g}, B={np.array2string(self.B, precision=4)})")
+
     @property
     def spectral_radius(self) -> float:
         return float(np.max(np.abs(np.linalg.eigvals(self.A))))
@@ -316,6 +324,29 @@ class FirstPassage:
     max_steps: int
     seed: int
     interrupted: bool = False
+    #: The walker (for provenance and saving); None for hand-built results.
+    model: object = field(default=None, repr=False, compare=False)
+
+    def __repr__(self):
+        lo, hi = self.mfpt_interval()
+        part = ", interrupted" if self.interrupted else ""
+        return (f"FirstPassage(walkers={self.walkers}, failures={self.failures}, "
+                f"mfpt={self.mfpt:.6g} steps (95 % {lo:.4g} .. {hi:.4g}), sigma={self.sigma:.6g} rad, "
+                f"gamma={self.gamma:.6g} rad, max_steps={self.max_steps}, seed={self.seed}{part})")
+
+    def _repr_html_(self):
+        from .._display import html_table
+
+        lo, hi = self.mfpt_interval()
+        name = type(self.model).__name__ if self.model is not None else "walker"
+        rows = [("walkers", str(self.walkers), ""), ("failures", str(self.failures), ""),
+                ("MFPT", self.mfpt, "steps"), ("95 % interval", f"{lo:.4g} .. {hi:.4g}", "steps"),
+                ("sigma", self.sigma, "rad"), ("gamma", self.gamma, "rad"),
+                ("max_steps", str(self.max_steps), "steps"), ("seed", str(self.seed), "")]
+        rows += [(f"status {k}", str(int(np.sum(self.status == k))), "walks")
+                 for k in dict.fromkeys(self.status.tolist())]
+        return html_table(f"First passage of {name} on random slopes", rows,
+                          note="interrupted: partial results" if self.interrupted else "")
 
     @property
     def walkers(self) -> int:
@@ -461,4 +492,4 @@ def first_passage(model, start, *, sigma, walkers=100, max_steps=1000, seed=0, b
         interrupted = True
         status[alive & (steps < max_steps)] = "interrupted"
     return FirstPassage(steps, status, reasons, float(sigma), float(model.gamma), int(max_steps),
-                        int(seed), interrupted)
+                        int(seed), interrupted, model)
