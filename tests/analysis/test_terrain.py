@@ -315,3 +315,17 @@ def test_results_round_trip_on_disk(wheel, tmp_path, suffix):
     hg.save(gs, tmp_path / f"gs{suffix}")
     assert hg.load(tmp_path / f"gs{suffix}").norm() == gs.norm()
     assert "mfpt=" in repr(fp) and "gsn=" in repr(gs) and "First passage" in fp._repr_html_()
+
+
+def test_kneed_walker_trips_on_both_backends_alike():
+    fast = pytest.importorskip("hybridgait.fast")
+    if not fast.available():
+        pytest.skip("needs the fast extra")
+    m = hg.KneedWalker()
+    cycle = hg.find_limit_cycle(m)
+    kw = dict(sigma=0.01, walkers=3, max_steps=40, seed=1)
+    ref = first_passage(m, cycle, **kw)
+    fst = first_passage(m, cycle, backend="fast", **kw)
+    np.testing.assert_array_equal(ref.steps, fst.steps)
+    assert ref.failures == 3 and set(ref.status) == {"invalid"}  # the swing foot trips
+    assert all("before knee strike" in r for r in fst.reasons)
