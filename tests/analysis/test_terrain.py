@@ -284,6 +284,7 @@ def test_first_passage_is_reproducible_and_partial_on_interrupt(wheel, monkeypat
     (dict(sigma=0.01, max_steps=2.5), "max_steps must be"),
     (dict(sigma=0.01, seed=-1), "seed must be"),
     (dict(sigma=0.01, backend="gpu"), "backend must be"),
+    (dict(sigma=0.01, workers=0), "workers must be"),
 ])
 def test_first_passage_rejects_bad_input(wheel, kw, match):
     m, cycle = wheel

@@ -439,6 +439,7 @@ def first_passage(model, start, *, sigma, walkers=100, max_steps=1000, seed=0, b
     _check_count("walkers", walkers)
     _check_count("max_steps", max_steps)
     _check_count("seed", seed, 0)
+    _check_count("workers", workers)
     if backend not in ("scipy", "fast"):
         raise ValueError(f"backend must be 'scipy' or 'fast', got {backend!r}")
     s0 = check_state(model, getattr(start, "state", start), "start")
@@ -471,8 +472,9 @@ def first_passage(model, start, *, sigma, walkers=100, max_steps=1000, seed=0, b
 
                 X = S[rows].copy()
                 X[:, idx] += d[:, None]
+                # One chunk per thread: the walks still going share the cores.
                 res = step_map_batch(model, X, params={"gamma": model.gamma + d}, tol=tol,
-                                     workers=workers)
+                                     workers=workers, chunk=max(8, -(-rows.size // workers)))
                 ok = res.success
                 good = rows[ok]
                 S[good] = res.states[ok, 0]
