@@ -172,11 +172,9 @@ class _Decoder:
         if "__type__" in node:
             return self.dataclass(node["__type__"], node["fields"])
         if "__dataframe__" in node:
-            try:
-                import pandas as pd
-            except ImportError as exc:
-                raise ImportError("loading a sweep table needs pandas: "
-                                  "pip install 'hybridgait[analysis]'") from exc
+            from ._optional import pandas
+
+            pd = pandas("loading a sweep table")
             d = node["__dataframe__"]
             df = pd.DataFrame({c: self(d["data"][c]) for c in d["columns"]}, columns=d["columns"])
             df.attrs.update(self(d["attrs"]))

@@ -175,3 +175,60 @@ def test_continuation_rejects_bad_steps(simplest, simplest_cycle):
     assert not failed.success
     with pytest.raises(ValueError, match="converged LimitCycle"):
         continue_cycles(simplest, "gamma", start=failed, stop=0.01)
+
+
+# -- user slips found by a walkthrough of the docs (each was a late or cryptic error) --
+def test_typos_in_backend_or_method_raise_before_computing(compass, compass_cycle):
+    with pytest.raises(ValueError, match="backend must be 'scipy' or 'fast', got 'numba'"):
+        hg.find_limit_cycle(compass, backend="numba")
+    with pytest.raises(ValueError, match="method must be one of"):
+        hg.find_limit_cycle(compass, method="Euler")
+    with pytest.raises(ValueError, match="backend must be"):
+        sweep(compass, {"m": [5.0]}, backend="fsat", progress=False)
+    with pytest.raises(ValueError, match="integrator must be one of"):
+        continue_cycles(compass, "m", start=compass_cycle, stop=6.0, integrator="Euler")
+    with pytest.raises(ValueError, match="max_iter must be an integer >= 1"):
+        hg.find_limit_cycle(compass, max_iter=-3)
+
+
+def test_a_model_class_instead_of_an_instance_is_named(compass_cycle):
+    for call in (lambda: hg.simulate(hg.CompassGait, compass_cycle.state),
+                 lambda: hg.find_limit_cycle(hg.CompassGait),
+                 lambda: hg.step_map(hg.CompassGait, compass_cycle.state)):
+        with pytest.raises(ValueError, match=r"walker instance, e.g. CompassGait\(\)"):
+            call()
+    with pytest.raises(ValueError, match="must be an array of 4 numbers"):
+        hg.simulate(hg.CompassGait(), "x")
+
+
+def test_continuation_checks_its_inputs_against_each_other(compass, compass_cycle):
+    with pytest.raises(ValueError, match="start is a cycle of CompassGait"):
+        continue_cycles(hg.SimplestWalker(), "gamma", start=compass_cycle, stop=0.012)
+    with pytest.raises(ValueError, match="not of the model continued"):
+        continue_cycles(compass.with_params(gamma=0.07), "gamma", start=compass_cycle, stop=0.08)
+    with pytest.raises(ValueError, match="stop must be a finite"):
+        continue_cycles(compass, "m", start=compass_cycle, stop=float("nan"))
+    with pytest.raises(ValueError, match="stop = -1.0 is not a valid value of m: m must be > 0 kg"):
+        continue_cycles(compass, "m", start=compass_cycle, stop=-1.0)
+    with pytest.raises(ValueError, match="max_points must be an integer >= 2"):
+        continue_cycles(compass, "m", start=compass_cycle, stop=6.0, max_points=0)
+    with pytest.raises(ValueError, match="min_step <= step <= max_step"):
+        continue_cycles(compass, "m", start=compass_cycle, stop=6.0, min_step=0.1, max_step=0.01)
+
+
+def test_a_branch_that_leaves_the_valid_range_ends_with_a_status(compass, compass_cycle):
+    # Toward m = 1e-4 kg with large steps: the predictor overshoots m = 0 and the
+    # branch ends at the edge of the range, keeping its points, instead of raising.
+    b = continue_cycles(compass, "m", start=compass_cycle, stop=1e-4, step=1.0)
+    assert b.status == "parameter_limit" and "m must be > 0 kg" in b.message
+    assert len(b.values) >= 3 and np.all(b.values > 0)
+    assert all(c.success for c in b.cycles)
+
+
+def test_tied_parameters_are_refused_with_the_setter_hint():
+    k = hg.KneedWalker()
+    cycle = hg.find_limit_cycle(k)
+    with pytest.raises(ValueError, match="mu1 cannot be changed on its own.*KneedPhysical"):
+        continue_cycles(k, "mu1", start=cycle, stop=0.8)
+    with pytest.raises(ValueError, match="beta1 cannot be changed on its own"):
+        sweep(k, {"beta1": [0.3, 0.4]}, progress=False)

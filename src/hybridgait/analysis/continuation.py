@@ -100,6 +100,19 @@ def _closed_loop_param(model, controller, param, setter):
                          f"{names}, got {param!r}") from None
 
 
+def check_changeable(model, controller, param, kind, value, setter, direction=1.0):
+    """Raise ``ValueError`` if ``param`` cannot move away from ``value`` on its own (a
+    parameter tied to others by the model's checks, such as the kneed walker's eq. (5)
+    without a ``setter``): the system is built a relative 1e-6 away."""
+    probe = value + (1.0 if direction >= 0 else -1.0) * 1e-6 * max(1.0, abs(value))
+    try:
+        _system_at(model, controller, (param,), (kind,), (probe,), setter)
+    except ValueError as exc:
+        raise ValueError(f"{param} cannot be changed on its own ({exc}); pass setter= to change "
+                         "the parameters it is tied to (for the kneed walker's eq. (5), "
+                         "hybridgait.analysis.KneedPhysical)") from None
+
+
 def _system_at(model, controller, names, kinds, values, setter):
     """``(model, controller)`` with the parameters ``names`` set to ``values``: open loop
     (``controller`` None) by ``set_params``; closed loop by the ``kinds`` of
@@ -168,7 +181,9 @@ class Branch:
         True if the branch reached ``stop``.
     status : str
         ``"reached_stop"``, ``"max_points"``, ``"step_too_small"`` (the corrector
-        failed with the smallest step: the gait ceases to exist, e.g. it falls) or
+        failed with the smallest step: the gait ceases to exist, e.g. it falls),
+        ``"parameter_limit"`` (the branch reached the edge of the parameter's valid
+        range, e.g. a mass going to zero; the message names the check) or
         ``"failed_start"``.
     message : str
     model : walker model at the start
@@ -221,7 +236,9 @@ class Branch:
 
     def to_dataframe(self):
         """The branch as a :class:`pandas.DataFrame` (one row per point)."""
-        import pandas as pd
+        from .._optional import pandas
+
+        pd = pandas("Branch.to_dataframe")
 
         data = {self.param: self.values, "step_time": self.step_time,
                 "step_length": self.step_length, "speed": self.speed, "stable": self.stable,
@@ -256,6 +273,10 @@ class Branch:
         return plot_branch(self, measure, ax=ax, **kwargs)
 
 
+class _InvalidParameter(ValueError):
+    """A parameter value the model (or controller) rejects, met during continuation."""
+
+
 class _Problem:
     """``F(z, p)`` and its derivatives for one model, parameter and period.
 
@@ -286,8 +307,14 @@ class _Problem:
     def system_at(self, p):
         """``(model, controller)`` at parameter value ``p`` (controller None for open-loop
         models), see :func:`_system_at`."""
-        return self._cached(("system", float(p)), lambda: _system_at(
-            self.model, self.controller, (self.param,), (self.kind,), (p,), self.setter))
+        def make():
+            try:
+                return _system_at(self.model, self.controller, (self.param,), (self.kind,), (p,),
+                                  self.setter)
+            except ValueError as exc:
+                raise _InvalidParameter(str(exc)) from None
+
+        return self._cached(("system", float(p)), make)
 
     def at(self, p):
         """The model at parameter value ``p``."""
@@ -463,35 +490,54 @@ def continue_cycles(model, param, *, start, stop, method="pseudo-arclength", ste
     -------
     Branch
     """
+    from ..hybrid.simulate import check_model, check_options
+
+    check_model(model)
     tol = DEFAULT_TOLERANCES if tol is None else tol
     if controller is None:
         p0 = check_param(model, param, setter)
     else:
         p0 = _closed_loop_param(model, controller, param, setter)[1]
-    if backend not in ("scipy", "fast"):
-        raise ValueError(f"backend must be 'scipy' or 'fast', got {backend!r}")
+    try:
+        check_options(backend, integrator)
+    except ValueError as exc:
+        raise ValueError(str(exc).replace("method", "integrator")) from None
     if backend == "fast":
         from ..fast import require
 
         require()
-        if integrator != "DOP853":
-            raise ValueError(f"backend='fast' integrates with DOP853 only, got integrator={integrator!r}")
     if method not in ("pseudo-arclength", "natural"):
         raise ValueError(f"method must be 'pseudo-arclength' or 'natural', got {method!r}")
     if not isinstance(start, LimitCycle):
         raise ValueError(f"start must be a LimitCycle, got {type(start).__name__}")
     if not start.success:
         raise ValueError(f"start must be a converged LimitCycle, got one that failed: {start.message}")
+    if start.model is not None and start.model != model:
+        raise ValueError(f"start is a cycle of {start.model!r}, not of the model continued, {model!r}; "
+                         "find the start cycle of this model first")
+    if not (isinstance(max_points, (int, np.integer)) and not isinstance(max_points, bool)
+            and max_points >= 2):
+        raise ValueError(f"max_points must be an integer >= 2, got {max_points!r}")
     stop = float(stop)
+    if not np.isfinite(stop):
+        raise ValueError(f"stop must be a finite value of {param}, got {stop!r}")
     if stop == p0:
         raise ValueError(f"stop must differ from the start value {param} = {p0!r}")
     direction = np.sign(stop - p0)
     step = abs(stop - p0) / 50 if step is None else float(step)
-    if not step > 0:
-        raise ValueError(f"step must be > 0, got {step!r}")
+    if not (step > 0 and np.isfinite(step)):
+        raise ValueError(f"step must be > 0 and finite, got {step!r}")
     min_step = step / 1000 if min_step is None else float(min_step)
     max_step = 4 * step if max_step is None else float(max_step)
+    if not 0 < min_step <= step <= max_step:
+        raise ValueError(f"the steps must satisfy 0 < min_step <= step <= max_step, got min_step="
+                         f"{min_step!r}, step={step!r}, max_step={max_step!r}")
     prob = _Problem(model, param, start.period, tol, integrator, setter, backend, controller)
+    check_changeable(model, controller, param, prob.kind, p0, setter, direction)
+    try:
+        prob.system_at(stop)
+    except _InvalidParameter as exc:
+        raise ValueError(f"stop = {stop!r} is not a valid value of {param}: {exc}") from None
     u = np.r_[prob.section_at(p0).reduce(start.state), p0]
     ext = prob.extended(u)
     if ext is None:
@@ -503,35 +549,45 @@ def continue_cycles(model, param, *, start, stop, method="pseudo-arclength", ste
     status, message, ds = "max_points", f"stopped after {max_points} points", step
     bar = progress_bar(total=max_points, desc=f"continuation in {param}", unit="pt", enabled=progress)
     bar.update()
+    invalid = None  # the parameter check that failed since the last accepted point
     while len(us) < max_points:
-        if method == "natural":
-            p_new = u[-1] + direction * ds
-            if direction * (p_new - stop) > 0:
-                p_new = stop
-            # Secant predictor in z once two points exist.
-            z_pred = u[:-1] if len(us) < 2 else u[:-1] + (us[-1][:-1] - us[-2][:-1]) * (
-                (p_new - u[-1]) / (us[-1][-1] - us[-2][-1]))
-            c = prob.solve(p_new, prob.section_at(p_new).lift(z_pred))
-            ok = c.success and c.period == prob.period
-            new = (np.r_[prob.section_at(p_new).reduce(c.state), p_new], c.jacobian, c) if ok else None
-            iters = c.iterations if ok else 99
-        else:
-            r = prob.correct(u + ds * t, t)
-            new = None
-            if r is not None:
-                u_new, (F, A, J), iters = r
-                # Reject a corrector that jumped to another part of the curve.
-                if np.linalg.norm(u_new - u) < 3 * ds:
-                    t_new = prob.tangent(A, t)
-                    new = (u_new, J, None)
+        try:
+            if method == "natural":
+                p_new = u[-1] + direction * ds
+                if direction * (p_new - stop) > 0:
+                    p_new = stop
+                # Secant predictor in z once two points exist.
+                z_pred = u[:-1] if len(us) < 2 else u[:-1] + (us[-1][:-1] - us[-2][:-1]) * (
+                    (p_new - u[-1]) / (us[-1][-1] - us[-2][-1]))
+                c = prob.solve(p_new, prob.section_at(p_new).lift(z_pred))
+                ok = c.success and c.period == prob.period
+                new = (np.r_[prob.section_at(p_new).reduce(c.state), p_new], c.jacobian, c) if ok else None
+                iters = c.iterations if ok else 99
+            else:
+                r = prob.correct(u + ds * t, t)
+                new = None
+                if r is not None:
+                    u_new, (F, A, J), iters = r
+                    # Reject a corrector that jumped to another part of the curve.
+                    if np.linalg.norm(u_new - u) < 3 * ds:
+                        t_new = prob.tangent(A, t)
+                        new = (u_new, J, None)
+        except _InvalidParameter as exc:  # the step left the parameter's valid range
+            new, invalid = None, exc
         if new is None:
             ds *= 0.5
             if ds < min_step:
-                status = "step_too_small"
-                message = (f"the corrector failed with step {ds * 2:.3g} at {param} = {u[-1]:.8g}: "
-                           "the gait ceases to exist or the branch is singular here")
+                if invalid is not None:
+                    status = "parameter_limit"
+                    message = (f"the branch reached the edge of the valid range of {param} at "
+                               f"{param} = {u[-1]:.8g}: {invalid}")
+                else:
+                    status = "step_too_small"
+                    message = (f"the corrector failed with step {ds * 2:.3g} at {param} = {u[-1]:.8g}: "
+                               "the gait ceases to exist or the branch is singular here")
                 break
             continue
+        invalid = None
         u_new, J_new, c = new
         crossed = direction * (u_new[-1] - stop) >= 0
         if method == "pseudo-arclength" and crossed:

@@ -65,7 +65,9 @@ class BifurcationDiagram:
 
     def to_dataframe(self):
         """Long-format table: one row per recorded step (a fall is one row with NaNs)."""
-        import pandas as pd
+        from .._optional import pandas
+
+        pd = pandas("BifurcationDiagram.to_dataframe")
 
         rows = []
         for i, v in enumerate(self.values):

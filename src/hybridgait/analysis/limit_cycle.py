@@ -210,13 +210,18 @@ def find_limit_cycle(model, guess=None, *, period=1, tol=None, method="DOP853", 
         ``success=False`` with the reason if the search fails; a failed search
         never returns a cycle marked as converged.
     """
-    from ..hybrid.simulate import check_state
+    from ..hybrid.simulate import check_model, check_options, check_state
 
+    check_model(model)
+    check_options(backend, method)
     tol = DEFAULT_TOLERANCES if tol is None else tol
     if not (isinstance(period, (int, np.integer)) and period >= 1):
         raise ValueError(f"period must be an integer >= 1, got {period!r}")
     if jacobian not in ("variational", "fd"):
         raise ValueError(f"jacobian must be 'variational' or 'fd', got {jacobian!r}")
+    if max_iter is not None and not (isinstance(max_iter, (int, np.integer)) and not isinstance(max_iter, bool)
+                                     and max_iter >= 1):
+        raise ValueError(f"max_iter must be an integer >= 1, got {max_iter!r}")
     max_iter = tol.max_newton if max_iter is None else int(max_iter)
     x0 = model.default_guess() if guess is None else check_state(model, guess, "guess")
     hs = model.hybrid if controller is None else model.hybrid_system(controller=controller)

@@ -71,6 +71,10 @@ def step_map(model, x, *, tol=None, method="DOP853", controller=None, backend="s
     """
     tol = DEFAULT_TOLERANCES if tol is None else tol
     if backend == "fast":
+        if isinstance(model, type):
+            from ..hybrid.simulate import check_model
+
+            check_model(model)
         global _step_map_fast
         if _step_map_fast is None:  # imported once: an import statement per call costs a microsecond
             from ..fast import step_map_fast as _step_map_fast

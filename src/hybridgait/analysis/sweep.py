@@ -32,7 +32,7 @@ from pathlib import Path
 import numpy as np
 
 from ..hybrid.tolerances import DEFAULT_TOLERANCES
-from .continuation import _closed_loop_param, _system_at, check_param
+from .continuation import _closed_loop_param, _system_at, check_changeable, check_param
 from .limit_cycle import find_limit_cycle
 from .step_map import step_map
 
@@ -215,8 +215,12 @@ def sweep(model, params, *, start=None, period=1, continuation=True, executor=No
         named like a swept parameter is suffixed ``_cycle`` (sweeping the closed loop's
         commanded ``step_length`` gives the walked one as ``step_length_cycle``).
     """
-    import pandas as pd
+    from .._optional import pandas
+    from ..hybrid.simulate import check_model, check_options, check_state
 
+    check_model(model)
+    check_options(backend)
+    pd = pandas("sweep")
     if not isinstance(params, dict) or not 1 <= len(params) <= 2:
         raise ValueError(f"params must be a dict of one or two name -> values items, got {params!r}")
     names = tuple(params)
@@ -224,6 +228,8 @@ def sweep(model, params, *, start=None, period=1, continuation=True, executor=No
         kinds, base = None, tuple(check_param(model, n, setter) for n in names)
     else:
         kinds, base = zip(*(_closed_loop_param(model, controller, n, setter) for n in names))
+    for i, n in enumerate(names):
+        check_changeable(model, controller, n, None if kinds is None else kinds[i], base[i], setter)
     grids = []
     for n in names:
         v = np.asarray(params[n], float).ravel()
@@ -240,6 +246,8 @@ def sweep(model, params, *, start=None, period=1, continuation=True, executor=No
             start = find_limit_cycle(model, guess, tol=tol, period=period, backend=backend,
                                      controller=controller)
         seed = getattr(start, "state", start)
+        if seed is not None and not hasattr(start, "state"):
+            seed = check_state(model, seed, "start")
         seed = None if seed is None or not np.all(np.isfinite(seed)) else np.asarray(seed, float)
 
     # Task lists, in two stages (the 2-D lines need the spine's cycles as seeds).

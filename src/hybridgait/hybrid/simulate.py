@@ -7,13 +7,43 @@ from .integrate import integrate_phase
 from .tolerances import DEFAULT_TOLERANCES, Tolerances
 from .trajectory import Impact, Trajectory
 
-__all__ = ["simulate", "check_state", "prepare_run"]
+__all__ = ["simulate", "check_state", "check_model", "check_options", "prepare_run"]
+
+
+def check_model(model, name="model"):
+    """Raise ``ValueError`` unless ``model`` is a walker instance (a class, e.g.
+    ``CompassGait`` instead of ``CompassGait()``, is the common slip)."""
+    if isinstance(model, type):
+        raise ValueError(f"{name} must be a walker instance, e.g. {model.__name__}(), got the class "
+                         f"{model.__name__} itself")
+    if not (hasattr(model, "state_names") and hasattr(model, "hybrid_system")):
+        raise ValueError(f"{name} must be a walker model (CompassGait(), KneedWalker(), ...), got "
+                         f"{type(model).__name__}")
+    return model
+
+
+def check_options(backend="scipy", method="DOP853"):
+    """Raise ``ValueError`` for an unknown ``backend`` or integration ``method``, before
+    any computation (a typo must not become a failed result)."""
+    from .integrate import METHODS
+
+    if backend not in ("scipy", "fast"):
+        raise ValueError(f"backend must be 'scipy' or 'fast', got {backend!r}")
+    if method not in METHODS:
+        raise ValueError(f"method must be one of {sorted(METHODS)}, got {method!r}")
+    if backend == "fast" and method != "DOP853":
+        raise ValueError(f"backend='fast' integrates with DOP853 only, got method={method!r}")
 
 
 def check_state(model, x0, name="x0", validate=True):
     """Validate a full-layout state: shape and finiteness, then (``validate``) the
     model's physical check ``validate_state``; raises ``ValueError``."""
-    x = np.asarray(x0, dtype=float)
+    check_model(model)
+    try:
+        x = np.asarray(x0, dtype=float)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be an array of {len(model.state_names)} numbers "
+                         f"{tuple(model.state_names)}, got {x0!r}") from None
     n = len(model.state_names)
     if x.shape != (n,):
         raise ValueError(f"{name} must have shape ({n},) = {model.state_names}, got {x.shape}")
@@ -97,6 +127,7 @@ def simulate(model, x0, *, steps=1, tol: Tolerances | None = None, method="DOP85
         With ``status`` ``"completed"``, ``"fell"``, ``"no_impact"``,
         ``"invalid"`` or ``"failed"``; a fall is a result, never an exception.
     """
+    check_model(model)
     if tol is not None and not isinstance(tol, Tolerances):
         raise ValueError(f"tol must be a Tolerances, got {type(tol).__name__} {tol!r}")
     if backend == "fast":
