@@ -216,3 +216,11 @@ def test_terrain_matches_the_api_and_saves(tmp_path):
     assert rc == 2 and "passive slope walker" in err
     rc, out, err = run("terrain", "rimless", "--sigma", "-1")
     assert rc == 2 and "sigma must be" in err
+
+
+def test_outputs_into_a_missing_directory_are_refused_before_computing(tmp_path):
+    rc, out, err = run("cycle", "compass", "--save", tmp_path / "no_such_dir" / "c.json")
+    assert rc == 2 and "does not exist" in err and out == ""
+    assert not (tmp_path / "no_such_dir").exists()
+    rc, out, err = run("cycle", "compass", "--save", tmp_path / "c.json")
+    assert rc == 0 and out.rstrip().endswith(f"wrote {tmp_path / 'c.json'}")

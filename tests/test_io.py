@@ -210,3 +210,19 @@ def test_models_pickle_without_their_cached_system(compass_cycle):
     same(compass_cycle, back)
     assert "hybrid" not in back.model.__dict__
     assert back.model.hybrid.section.dim == 3
+
+
+def test_save_refuses_a_missing_directory_and_respects_the_umask(tmp_path, compass_cycle):
+    import os
+    import stat
+
+    with pytest.raises(FileNotFoundError, match="does not exist"):
+        hg.save(compass_cycle, tmp_path / "typo" / "cycle.json")
+    assert not (tmp_path / "typo").exists()
+    old = os.umask(0o022)
+    try:
+        path = hg.save(compass_cycle, tmp_path / "cycle.json")
+    finally:
+        os.umask(old)
+    assert stat.S_IMODE(os.stat(path).st_mode) == 0o644
+    assert not [p for p in tmp_path.iterdir() if p.name.endswith(".tmp")]

@@ -186,6 +186,8 @@ def _check_out(path, allowed, option):
 
     if path is not None and Path(path).suffix.lower() not in allowed:
         raise CliError(f"{option} must end in one of {', '.join(allowed)}, got {path!r}")
+    if path is not None and not Path(path).resolve().parent.is_dir():
+        raise CliError(f"{option}: the directory of {path!r} does not exist")
     if path is not None and Path(path).suffix.lower() in (".h5", ".hdf5"):
         from .io import _h5py
 
@@ -249,7 +251,8 @@ def cmd_cycle(args, extra):
 
         save_cycle_figure(cycle, args.plot)
     payload = {"model": _model_json(args.model, model), "cycle": _cycle_json(cycle)}
-    _emit(args, payload, repr(cycle))
+    wrote = [args.save] + ([args.plot] if args.plot and cycle.success and ctrl is None else [])
+    _emit(args, payload, repr(cycle) + "".join(f"\nwrote {f}" for f in wrote if f))
     return 0 if cycle.success else 1
 
 
@@ -391,7 +394,7 @@ def cmd_continue(args, extra):
                "bifurcations": [{"kind": b.kind, "value": _num(b.value),
                                  "multipliers": [_complex(m) for m in b.cycle.multipliers]}
                                 for b in branch.bifurcations]}
-    text = repr(branch) + (f"\nwrote {args.plot}" if args.plot else "")
+    text = repr(branch) + "".join(f"\nwrote {f}" for f in (args.save, args.plot) if f)
     _emit(args, payload, text)
     return 0 if branch.success else 1
 
@@ -492,7 +495,8 @@ def cmd_terrain(args, extra):
                                  "mfpt": _num(fp.mfpt), "interval_95": [_num(lo), _num(hi)],
                                  "interrupted": fp.interrupted}}
     gsn_text = f"{gsn:.6g} per rad" if gsn is not None else "none (the gait is unstable)"
-    _emit(args, payload, f"{cycle!r}\ngait sensitivity norm (step time, step length): {gsn_text}\n{fp!r}")
+    _emit(args, payload, f"{cycle!r}\ngait sensitivity norm (step time, step length): {gsn_text}\n{fp!r}"
+          + (f"\nwrote {args.save}" if args.save else ""))
     return 0
 
 

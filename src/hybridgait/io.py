@@ -38,7 +38,7 @@ import io as _io
 import json
 import math
 import os
-import tempfile
+import uuid
 from pathlib import Path
 
 import numpy as np
@@ -246,7 +246,8 @@ def save(obj, path, *, metadata=None):
     obj : hybridgait result, model, or pandas.DataFrame from :func:`~hybridgait.analysis.sweep`
     path : str or Path
         ``*.json`` (small objects), ``*.npz`` or ``*.h5`` / ``*.hdf5`` (large ones;
-        HDF5 needs h5py, ``pip install 'hybridgait[io]'``); written atomically.
+        HDF5 needs h5py, ``pip install 'hybridgait[io]'``); written atomically, into an
+        existing directory (``FileNotFoundError`` otherwise).
     metadata : dict, optional
         Extra JSON-compatible header items (provenance: who, what command, why).
 
@@ -298,10 +299,21 @@ def save(obj, path, *, metadata=None):
 
 
 def _atomic(path, write):
-    """Run ``write(tmp)`` on a temporary file next to ``path``, then rename it to ``path``."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    os.close(fd)
+    """Run ``write(tmp)`` on a temporary file next to ``path``, then rename it to ``path``.
+
+    The directory must exist (a mistyped directory is an error, not a new folder), and
+    the file gets the permissions of any new file (``0o666`` less the umask).
+    """
+    if not path.parent.is_dir():
+        raise FileNotFoundError(f"cannot save {path}: the directory {path.parent} does not exist "
+                                "(hybridgait.save does not create directories)")
+    while True:
+        tmp = path.parent / f".{path.name}.{uuid.uuid4().hex[:12]}.tmp"
+        try:
+            os.close(os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666))
+            break
+        except FileExistsError:  # pragma: no cover - a 48-bit name collision
+            continue
     try:
         write(tmp)
         os.replace(tmp, path)

@@ -191,6 +191,7 @@ class GoldenCycles:
             import scipy
 
             t = DEFAULT_TOLERANCES if tol is None else tol
+            path.parent.mkdir(parents=True, exist_ok=True)  # the golden directory, on first use
             save(cycle, path, metadata={"provenance": {
                 "written_by": self.nodeid, "hybridgait_version": __version__,
                 "numpy_version": np.__version__, "scipy_version": scipy.__version__,
