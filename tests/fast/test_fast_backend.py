@@ -220,3 +220,18 @@ def test_composed_module_changes_name_with_its_sources(tmp_path, monkeypatch):
     assert digest != digest2
     monkeypatch.setenv("HYBRIDGAIT_CACHE_DIR", str(tmp_path))
     assert _compose.cache_dir() == tmp_path
+
+
+def test_a_cold_compile_is_announced_on_stderr(tmp_path):
+    # Loading a kernel module compiles nothing (numba compiles on first call), so a
+    # fresh cache directory shows the notice without paying for a compilation.
+    import subprocess
+    import sys
+
+    code = ("import hybridgait as hg; from hybridgait.fast import _compose; "
+            "_compose.load(hg.RimlessWheel())")
+    env = dict(__import__("os").environ, HYBRIDGAIT_CACHE_DIR=str(tmp_path))
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env,
+                         timeout=120)
+    assert out.returncode == 0, out.stderr
+    assert "compiling the fast kernels of RimlessWheel" in out.stderr and out.stdout == ""

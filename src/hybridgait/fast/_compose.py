@@ -107,6 +107,11 @@ def _load(model):
         with os.fdopen(fd, "w") as fh:
             fh.write(src)
         os.replace(tmp, path)
+    if not any((d / "__pycache__").glob(f"{path.stem}.*.nbi")):
+        # Nothing of this module compiled yet: its first calls compile (tens of
+        # seconds); say so once, on stderr, so a silent first call is not a surprise.
+        print(f"hybridgait: compiling the fast kernels of {type(model).__name__} (first use of this "
+              f"version on this machine, typically 30-80 s; cached in {d})", file=sys.stderr, flush=True)
     mspec = importlib.util.spec_from_file_location(name, path)
     mod = importlib.util.module_from_spec(mspec)
     sys.modules[name] = mod
