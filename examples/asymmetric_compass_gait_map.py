@@ -8,6 +8,8 @@ numba is installed).  Left: stability of the period-one stride (blue stable, ora
 unstable, grey none found).  Right: the step-time asymmetry ``(T1 - T2) / (T1 + T2)`` of
 the stride (``AsymmetricCompassGait.stride_steps``), where a stride exists.
 Writes examples/output/asymmetric_compass_gait_map.png and asymmetric_compass_gait_map.csv.
+Needs the ``analysis`` extra (pandas: the sweep's table); with the ``fast`` extra
+(numba) the sweep takes seconds.
 """
 from pathlib import Path
 

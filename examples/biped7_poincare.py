@@ -41,6 +41,9 @@ TOL = hg.Tolerances(rtol=1e-9, atol=1e-11, newton=1e-7)
 #: The compiled closed loop when numba is installed (``--scipy`` forces the reference).
 BACKEND = "fast" if fast.available() and "--scipy" not in sys.argv else "scipy"
 GAIN_SCALES = (0.5, 0.75, 1.0, 1.5, 2.0)
+if BACKEND == "scipy" and __name__ == "__main__":
+    print("on the scipy path (numba not installed, or --scipy): the scan takes about 14 min; "
+          "pip install -e '.[fast]' for the compiled closed loop", flush=True)
 ALPHAS = (0.5, 0.6, 0.7, 0.8, 0.9)
 
 

@@ -6,6 +6,8 @@ stable, dashed unstable), the fold where the stable gait is born (square) and th
 period doublings (circles).  The paper's example walker (Yamakita & Asano 2001),
 normalized units (lengths in a1, time in sqrt(a1/g)).
 Writes examples/output/kneed_walker_fig7.png and prints the bifurcation slopes.
+With the ``fast`` extra (numba) about 40 s for 400 slopes; without it, 120 slopes on
+the scipy path take several minutes.
 [slow-example]
 """
 from pathlib import Path
@@ -37,6 +39,9 @@ def brute_force_backend():
 def main():
     model = hg.KneedWalker()
     backend, n = brute_force_backend()
+    if backend == "scipy":
+        print("numba not installed: the scipy path with 120 slopes takes several minutes "
+              "(pip install -e '.[fast]' for the compiled one)", flush=True)
     cycle = hg.find_limit_cycle(model, backend=backend)
     # Downward: the stable branch folds (det(J - I) = 0) and returns as the unstable
     # short-period gait; upward: period doublings.

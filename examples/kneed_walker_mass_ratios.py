@@ -6,6 +6,7 @@ points solid, unstable open).  Figure 9: phase planes of the stable cycle as
 ``mu1 = m2/m1`` changes (three links) and as ``mu2 = m3/m1`` changes (stance leg).
 With eq. (5) ``mu1 + mu2 = 1``, so the two are one change seen from both sides.
 Writes examples/output/kneed_walker_fig8.png and kneed_walker_fig9.png.
+Needs the ``analysis`` extra (pandas: the sweeps' tables).
 [slow-example]
 """
 from pathlib import Path

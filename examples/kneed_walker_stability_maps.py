@@ -7,7 +7,9 @@ Each map sweeps the slope against one study variable of the paper's example walk
 continuing from neighbours; blue stable, orange unstable, grey no period-1 cycle found.
 The dashed line is the claim's boundary.  Prints, per claim, the fraction of stable
 points on each side of the boundary.
-Writes examples/output/kneed_walker_claims.png and kneed_walker_claims.csv.
+Writes examples/output/kneed_walker_claims.png and kneed_walker_claims.csv, and the
+sweeps' resumable results files ``claims_*.jsonl`` (a rerun reuses them; delete them
+to recompute).  Needs the ``analysis`` extra (pandas: the sweeps' tables).
 [slow-example]
 """
 from pathlib import Path

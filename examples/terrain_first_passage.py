@@ -3,11 +3,12 @@
 Every step of the compass gait of Goswami et al. (1996) lands on a ramp of its own
 slope, drawn from a normal distribution around 3 degrees (the stochastic terrain of
 Byl and Tedrake 2009).  For several standard deviations, 120 walks of up to 400 steps
-give the mean first-passage time (steps before a fall) with its 95 % interval, and
+(30 on the scipy path) give the mean first-passage time (steps before a fall) with its 95 % interval, and
 the Kaplan-Meier survival curves show the straight lines in log scale of a
 metastable walker.  The gait sensitivity norm (Hobbelen and Wisse 2007) and the
 linear prediction of the step-time spread come from the step-to-step linearization.
-Writes examples/output/terrain_first_passage.png.
+Writes examples/output/terrain_first_passage.png.  About 7 s with the ``fast`` extra
+(numba); without it, 30 walks per slope spread on the scipy path take a few minutes.
 """
 from pathlib import Path
 
@@ -31,11 +32,14 @@ def main():
     gs = gait_sensitivity(model, cycle)
     print(f"gait sensitivity norm (step time, step length): {gs.norm():.4g} per rad")
     backend = "fast" if fast.available() else "scipy"
+    walkers = 120 if backend == "fast" else 30
+    if backend == "scipy":
+        print("numba not installed: 30 walks per spread on the scipy path, a few minutes", flush=True)
     fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(10, 4))
     mfpt, lo, hi = [], [], []
     for sigma in SIGMAS:
-        fp = first_passage(model, cycle, sigma=float(sigma), walkers=120, max_steps=400, seed=1,
-                           backend=backend)
+        fp = first_passage(model, cycle, sigma=float(sigma), walkers=walkers, max_steps=400,
+                           seed=1, backend=backend)
         a, b = fp.mfpt_interval()
         mfpt.append(fp.mfpt), lo.append(a), hi.append(b)
         std = gs.stationary_std(float(sigma))["step_time"]
