@@ -9,5 +9,7 @@ from .limit_cycle import LimitCycle, find_limit_cycle, section_jacobian, section
 from .step_map import StepResult, step_map  # noqa: F401
 from .setters import KneedPhysical  # noqa: F401
 from .sweep import closed_loop_guess, default_executor, sweep  # noqa: F401
-from .terrain import (FirstPassage, GaitSensitivity, TerrainWalk, first_passage,  # noqa: F401
-                      gait_sensitivity, gait_sensitivity_norm, terrain_step, walk_terrain)
+from .terrain import (DiscreteSlopes, FirstPassage, GaitSensitivity, TerrainWalk,  # noqa: F401
+                      first_passage, gait_sensitivity, gait_sensitivity_norm, terrain_step,
+                      walk_terrain)
+from .markov import MarkovMFPT, markov_mfpt  # noqa: F401

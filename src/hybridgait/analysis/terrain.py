@@ -51,7 +51,7 @@ from .jacobian import fd_jacobian
 from .step_map import StepResult, step_map
 
 __all__ = ["TerrainWalk", "walk_terrain", "terrain_step", "GaitSensitivity", "gait_sensitivity",
-           "gait_sensitivity_norm", "FirstPassage", "first_passage", "INDICATORS"]
+           "gait_sensitivity_norm", "FirstPassage", "first_passage", "DiscreteSlopes", "INDICATORS"]
 
 #: Gait indicators available besides the state components (model units).
 INDICATORS = ("step_time", "step_length")
@@ -309,7 +309,7 @@ class FirstPassage:
     reasons : ndarray of str (N,)
         The message of the step that ended the walk (empty for survivors).
     sigma, gamma : float
-        Slope standard deviation and mean, rad.
+        Slope standard deviation (of ``terrain`` when given) and mean, rad.
     max_steps, seed : int
     interrupted : bool
         The run was stopped (``KeyboardInterrupt``) and these are partial results:
@@ -326,6 +326,8 @@ class FirstPassage:
     interrupted: bool = False
     #: The walker (for provenance and saving); None for hand-built results.
     model: object = field(default=None, repr=False, compare=False)
+    #: The DiscreteSlopes walked on; None for Gaussian slopes of ``sigma``.
+    terrain: object = None
 
     def __repr__(self):
         lo, hi = self.mfpt_interval()
@@ -400,15 +402,73 @@ class FirstPassage:
         return k, S
 
 
+@dataclass(frozen=True)
+class DiscreteSlopes:
+    """Terrain of finitely many slopes: ramp ``k`` deviates from the walker's nominal
+    slope by ``deviations[k]`` rad with probability ``probabilities[k]``, independently
+    per step (the discretized terrain of Byl and Tedrake 2009, and what the Markov
+    chain of :func:`hybridgait.analysis.markov_mfpt` walks on).
+
+    ``DiscreteSlopes.gaussian(sigma, n)`` splits the normal distribution of standard
+    deviation ``sigma`` into ``n`` bins of equal probability, each at its conditional
+    mean (so the mean is 0 and, for odd ``n``, the middle ramp is the nominal slope;
+    the spread is slightly below ``sigma``, see :attr:`std`).
+    """
+
+    deviations: tuple
+    probabilities: tuple
+
+    def __post_init__(self):
+        d = np.asarray(self.deviations, float)
+        p = np.asarray(self.probabilities, float)
+        if d.ndim != 1 or d.size == 0 or d.shape != p.shape:
+            raise ValueError("deviations and probabilities must be non-empty sequences of one length, "
+                             f"got {len(np.atleast_1d(d))} and {len(np.atleast_1d(p))}")
+        if not (np.all(np.isfinite(d)) and np.all(np.diff(d) > 0)):
+            raise ValueError(f"deviations must be finite and strictly increasing (rad), got {d}")
+        if not (np.all(p >= 0) and abs(p.sum() - 1.0) < 1e-12):
+            raise ValueError(f"probabilities must be >= 0 and sum to 1, got {p} (sum {p.sum()!r})")
+        object.__setattr__(self, "deviations", tuple(map(float, d)))
+        object.__setattr__(self, "probabilities", tuple(map(float, p)))
+
+    @classmethod
+    def gaussian(cls, sigma, n=7) -> "DiscreteSlopes":
+        """``n`` equal-probability bins of ``N(0, sigma^2)`` at their conditional means."""
+        from scipy.stats import norm
+
+        if not (isinstance(sigma, (int, float, np.floating)) and math.isfinite(sigma) and sigma > 0):
+            raise ValueError(f"sigma must be a finite number > 0 rad, got {sigma!r}")
+        _check_count("n", n)
+        edges = norm.ppf(np.linspace(0.0, 1.0, n + 1))
+        means = (norm.pdf(edges[:-1]) - norm.pdf(edges[1:])) * n  # E[z | bin] with P(bin) = 1/n
+        means[n // 2] = 0.0 if n % 2 else means[n // 2]  # exactly the nominal slope
+        return cls(tuple(sigma * means), tuple(np.full(n, 1.0 / n)))
+
+    @property
+    def mean(self) -> float:
+        return float(np.dot(self.deviations, self.probabilities))
+
+    @property
+    def std(self) -> float:
+        d, p = np.asarray(self.deviations), np.asarray(self.probabilities)
+        return float(np.sqrt(np.dot(p, (d - self.mean) ** 2)))
+
+    def sample(self, rng, size) -> np.ndarray:
+        """``size`` deviations drawn with ``rng`` (one uniform number each)."""
+        cum = np.cumsum(self.probabilities)
+        k = np.searchsorted(cum, rng.random(size), side="right")
+        return np.asarray(self.deviations)[np.minimum(k, len(cum) - 1)]
+
+
 def _check_count(name, v, low=1):
     if not (isinstance(v, (int, np.integer)) and not isinstance(v, bool) and v >= low):
         raise ValueError(f"{name} must be an integer >= {low}, got {v!r}")
 
 
-def first_passage(model, start, *, sigma, walkers=100, max_steps=1000, seed=0, backend="scipy",
-                  tol=None, method="DOP853", workers=2) -> FirstPassage:
-    """Walk ``walkers`` walkers from ``start`` on independent Gaussian slopes until
-    they fall or complete ``max_steps`` steps.
+def first_passage(model, start, *, sigma=None, terrain=None, walkers=100, max_steps=1000, seed=0,
+                  backend="scipy", tol=None, method="DOP853", workers=2) -> FirstPassage:
+    """Walk ``walkers`` walkers from ``start`` on independent random slopes until they
+    fall or complete ``max_steps`` steps.
 
     Parameters
     ----------
@@ -416,8 +476,11 @@ def first_passage(model, start, *, sigma, walkers=100, max_steps=1000, seed=0, b
     start : LimitCycle or array_like
         Start-of-step state on ``model.gamma`` (normally the gait under study).
     sigma : float
-        Standard deviation of each step's ramp slope, rad; ``|gamma| + 8 sigma`` must
-        stay below ``pi/2`` so that no drawn ramp is vertical.
+        Standard deviation of each step's ramp slope, rad (Gaussian terrain);
+        ``|gamma| + 8 sigma`` must stay below ``pi/2`` so that no drawn ramp is vertical.
+    terrain : DiscreteSlopes
+        Instead of ``sigma``: slopes drawn from a discrete distribution (one uniform
+        number per step and walker).
     walkers, max_steps, seed : int
     backend : {"scipy", "fast"}
         ``"fast"`` runs every step of all walks still going as one compiled batch
@@ -430,12 +493,27 @@ def first_passage(model, start, *, sigma, walkers=100, max_steps=1000, seed=0, b
         Interrupting the run (Ctrl-C) returns the walks so far, ``interrupted=True``.
     """
     _check_model(model)
-    if not (isinstance(sigma, (int, float, np.floating)) and not isinstance(sigma, bool)
-            and math.isfinite(sigma) and sigma >= 0):
-        raise ValueError(f"sigma must be a finite number >= 0 rad, got {sigma!r}")
-    if not abs(model.gamma) + 8.0 * sigma < math.pi / 2:
-        raise ValueError(f"sigma must be < (pi/2 - |gamma|) / 8 = {(math.pi / 2 - abs(model.gamma)) / 8:.6g} "
-                         f"rad (no drawn ramp near vertical), got {sigma!r}")
+    if (sigma is None) == (terrain is None):
+        raise ValueError("give exactly one of sigma (Gaussian slopes) and terrain (DiscreteSlopes)")
+    if terrain is not None:
+        if not isinstance(terrain, DiscreteSlopes):
+            raise ValueError(f"terrain must be a DiscreteSlopes, got {type(terrain).__name__}")
+        if not abs(model.gamma) + max(map(abs, terrain.deviations)) < math.pi / 2:
+            raise ValueError("terrain: every ramp must have a slope in (-pi/2, pi/2) rad, got "
+                             f"gamma = {model.gamma!r} with deviations up to {max(map(abs, terrain.deviations))!r}")
+        draw = terrain.sample
+        sigma = terrain.std
+    else:
+        if not (isinstance(sigma, (int, float, np.floating)) and not isinstance(sigma, bool)
+                and math.isfinite(sigma) and sigma >= 0):
+            raise ValueError(f"sigma must be a finite number >= 0 rad, got {sigma!r}")
+        if not abs(model.gamma) + 8.0 * sigma < math.pi / 2:
+            raise ValueError(f"sigma must be < (pi/2 - |gamma|) / 8 = "
+                             f"{(math.pi / 2 - abs(model.gamma)) / 8:.6g} rad (no drawn ramp near "
+                             f"vertical), got {sigma!r}")
+
+        def draw(rng, n):
+            return sigma * rng.standard_normal(n)
     _check_count("walkers", walkers)
     _check_count("max_steps", max_steps)
     _check_count("seed", seed, 0)
@@ -465,8 +543,8 @@ def first_passage(model, start, *, sigma, walkers=100, max_steps=1000, seed=0, b
                 break
             if k % block == 0:  # the next draws of each walk still going
                 for i in rows:
-                    noise[i] = rngs[i].standard_normal(block)
-            d = sigma * noise[rows, k % block]
+                    noise[i] = draw(rngs[i], block)
+            d = noise[rows, k % block]
             if backend == "fast":
                 from ..fast import step_map_batch
 
@@ -494,4 +572,4 @@ def first_passage(model, start, *, sigma, walkers=100, max_steps=1000, seed=0, b
         interrupted = True
         status[alive & (steps < max_steps)] = "interrupted"
     return FirstPassage(steps, status, reasons, float(sigma), float(model.gamma), int(max_steps),
-                        int(seed), interrupted, model)
+                        int(seed), interrupted, model, terrain)
