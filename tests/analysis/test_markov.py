@@ -43,11 +43,13 @@ def closed_form_walks(m, omega0, terrain, rngs, K):
     return np.array(out)
 
 
-def closed_form_mfpt(m, omega0, terrain, N=100_000, K=5000, seed=0):
-    """Vectorized Monte Carlo of the closed-form map: attempts / failures."""
+def closed_form_mfpt(m, omega0, terrain, N=100_000, K=5000, seed=0, prev0=None):
+    """Vectorized Monte Carlo of the closed-form map: attempts / failures.  ``omega0``
+    and ``prev0`` (the slope last landed on) may be arrays of N start states."""
     rng = np.random.default_rng(seed)
     c2, gl = math.cos(2 * m.alpha), 2 * m.g / m.l
-    w, prev = np.full(N, omega0), np.full(N, m.gamma)
+    w = np.broadcast_to(np.asarray(omega0, float), (N,)).copy()
+    prev = np.broadcast_to(np.asarray(m.gamma if prev0 is None else prev0, float), (N,)).copy()
     alive, attempts = np.ones(N, bool), np.full(N, K)
     for k in range(K):
         idx = np.nonzero(alive)[0]
@@ -107,10 +109,28 @@ def test_chain_converges_to_the_closed_form_mfpt(wheel):
     ref = closed_form_mfpt(m, abs(cycle.state[1]), TERRAIN)
     r = markov_mfpt(m, cycle, terrain=TERRAIN, mesh=1600, backend="fast")
     assert r.mfpt == pytest.approx(ref, rel=0.01)
-    # The long-run (quasi-stationary) walker fails sooner than one starting on the gait.
-    assert r.metastable_mfpt < r.mfpt
-    assert r.maps == 7 * 7 * 1600 + 7
+    assert r.maps == 7 * 7 * 1600 + 7 and r.failed_maps == 0
     assert "MarkovMFPT(mfpt=" in repr(r)
+    # The metastable MFPT is the expected time to failure from the quasi-stationary
+    # distribution (the chain's left eigenvector): start closed-form walks from it.
+    rng = np.random.default_rng(1)
+    pick = rng.choice(r.quasi_stationary.size, size=100_000, p=r.quasi_stationary.ravel())
+    j, g = np.unravel_index(pick, r.quasi_stationary.shape)
+    meta = closed_form_mfpt(m, np.abs(r.grid[0][g]), TERRAIN, seed=2,
+                            prev0=m.gamma + np.asarray(TERRAIN.deviations)[j])
+    assert r.metastable_mfpt == pytest.approx(meta, rel=0.02)
+    assert r.metastable_mfpt < r.mfpt  # a long-lived walker fails sooner than a fresh one
+
+
+def test_no_reachable_failure_is_an_infinite_mfpt(wheel):
+    # A single ramp (the nominal slope): the gait never falls, and the mesh states
+    # that do fall (too slow to vault) form no closed set: the chain must not return
+    # the garbage of a singular solve.
+    m, cycle = wheel
+    r = markov_mfpt(m, cycle, terrain=DiscreteSlopes((0.0,), (1.0,)), mesh=30)
+    assert r.mfpt == math.inf and r.metastable_mfpt == math.inf
+    assert np.all(np.isfinite(r.expected_steps[r.fail_probability[...] > 0]))
+    assert r.leave_share == 0.0
 
 
 def test_markov_mfpt_rejects_bad_input(wheel, compass, compass_cycle):

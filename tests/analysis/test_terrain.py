@@ -177,6 +177,8 @@ def test_gait_sensitivity_rejects_bad_input(compass, compass_cycle, compass_gs):
         gait_sensitivity(compass, two)
     with pytest.raises(ValueError, match="steps must be"):
         compass_gs.impulse_response(0)
+    with pytest.raises(ValueError, match="not a fixed point"):
+        gait_sensitivity(compass, compass_cycle.state * 1.01)
 
 
 def test_unstable_gait_has_no_norm(compass_gs):
@@ -234,7 +236,40 @@ def test_zero_noise_never_falls(wheel):
     assert list(fp.status) == ["survived", "survived"] and fp.failures == 0
     assert fp.mfpt == math.inf
     lo, hi = fp.mfpt_interval()
-    assert hi == math.inf and lo == pytest.approx(60 / -math.log(0.025), rel=1e-9)
+    # No failure in 60 attempts: P(no failure | MFPT = lo) = exp(-60 / lo) = 0.05.
+    assert hi == math.inf and lo == pytest.approx(60 / -math.log(0.05), rel=1e-9)
+    k, S = fp.survival()
+    assert k[-1] == 30 and np.all(S == 1.0)
+
+
+def test_mfpt_counts_attempts_and_survival_by_hand():
+    # Walks: fell at step 4 (3 done), fell at step 6 (5 done), survived 10, fell at
+    # step 1 (0 done).  Attempts 3 + 5 + 10 + 0 + 3 failing steps = 21, failures 3.
+    fp = FirstPassage(np.array([3, 5, 10, 0]), np.array(["fell", "fell", "survived", "fell"], dtype=object),
+                      np.full(4, "", dtype=object), 0.01, 0.0, 10, 0)
+    assert fp.attempts == 21 and fp.failures == 3 and fp.mfpt == 7.0
+    k, S = fp.survival()
+    # At risk for step 1: 4, one falls; steps 2-4: 3, one falls at 4; steps 5-6: 2, one
+    # falls at 6; steps 7-10: 1, none.
+    expected = [1, 3 / 4, 3 / 4, 3 / 4, 3 / 4 * 2 / 3, 1 / 2, 1 / 2 * 1 / 2] + [1 / 4] * 4
+    np.testing.assert_allclose(S, expected, rtol=1e-15)
+    assert k[-1] == 10
+
+
+def test_mfpt_interval_covers_at_its_confidence():
+    # 2000 experiments of 40 geometric walks (p = 0.05) censored at 30 steps: the
+    # 90 % interval must cover 1/p in 90 % of them (binomial sd 0.7 %).
+    p, n, cap = 0.05, 40, 30
+    rng = np.random.default_rng(3)
+    hits = 0
+    for _ in range(2000):
+        life = rng.geometric(p, n)
+        fell = life - 1 < cap
+        fp = FirstPassage(np.minimum(life - 1, cap), np.where(fell, "fell", "survived").astype(object),
+                          np.full(n, "", dtype=object), 0.01, 0.0, cap, 0)
+        lo, hi = fp.mfpt_interval(0.9)
+        hits += lo <= 1 / p <= hi
+    assert 0.87 < hits / 2000 < 0.93
 
 
 def test_mfpt_estimate_of_a_geometric_walk():

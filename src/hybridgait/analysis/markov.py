@@ -72,6 +72,9 @@ class MarkovMFPT:
         quasi-stationary distribution (sums to 1).
     maps : int
         Step maps computed.
+    failed_maps : int
+        Of those, integrations that failed (counted as failures, as a fall would be;
+        :func:`first_passage` censors them instead): should be 0.
     """
 
     mfpt: float
@@ -85,6 +88,7 @@ class MarkovMFPT:
     leave_probability: np.ndarray = field(repr=False)
     quasi_stationary: np.ndarray = field(repr=False)
     maps: int = 0
+    failed_maps: int = 0
     model: object = field(default=None, repr=False, compare=False)
 
     @property
@@ -92,6 +96,8 @@ class MarkovMFPT:
         """Share of the quasi-stationary failure rate that is the mesh being left
         rather than a fall: mesh error, keep it small (enlarge ``span``)."""
         q = self.quasi_stationary
+        if not q.any():  # no quasi-stationary distribution: nothing fails
+            return 0.0
         fall, leave = float(np.sum(q * self.fail_probability)), float(np.sum(q * self.leave_probability))
         return leave / (fall + leave) if fall + leave > 0 else 0.0
 
@@ -107,8 +113,9 @@ def _section_at(model, dev):
 
 
 def _steps(model, dev, X, tol, backend, workers):
-    """Post-impact states (ramp frame; NaN rows for failed steps) of one step at slope
-    ``gamma + dev`` from each row of ``X`` (ramp frame)."""
+    """Post-impact states (ramp frame; NaN rows for steps that did not complete) of one
+    step at slope ``gamma + dev`` from each row of ``X`` (ramp frame), and the number
+    of integration failures among them."""
     m = model.with_params(gamma=model.gamma + dev)
     if backend == "fast":
         from ..fast import step_map_batch
@@ -116,13 +123,29 @@ def _steps(model, dev, X, tol, backend, workers):
         r = step_map_batch(m, X, tol=tol, workers=workers, chunk=max(8, -(-len(X) // workers)))
         out = r.states[:, 0].copy()
         out[~r.success] = np.nan
-        return out
+        return out, int(np.sum(r.status == "failed"))
     out = np.full(X.shape, np.nan)
+    failed = 0
     for k, x in enumerate(X):
         r = step_map(m, x, tol=tol, validate=False)
         if r.success:
             out[k] = r.state
-    return out
+        failed += r.status == "failed"
+    return out, failed
+
+
+def _can_fail(T, exits):
+    """States from which the failure state is reachable: those with an exit, and
+    (backwards through the nonzero pattern of ``T``) every state leading to one."""
+    reach = exits > 0
+    TT = T.T.tocsr()
+    frontier = np.nonzero(reach)[0]
+    while frontier.size:
+        pred = np.unique(TT[frontier].indices)
+        pred = pred[~reach[pred]]
+        reach[pred] = True
+        frontier = pred
+    return reach
 
 
 def _locate(grid, Z):
@@ -148,7 +171,7 @@ def _locate(grid, Z):
 
 
 def markov_mfpt(model, cycle, *, terrain, mesh=21, span=None, span_factor=10.0, tol=None,
-                backend="scipy", workers=2) -> MarkovMFPT:
+                backend="scipy", workers=2, progress=False) -> MarkovMFPT:
     """Mean first-passage time of ``cycle`` on ``terrain`` from the Markov chain on a
     mesh of the Poincaré section (module docstring).
 
@@ -166,12 +189,20 @@ def markov_mfpt(model, cycle, *, terrain, mesh=21, span=None, span_factor=10.0, 
         ``span_factor`` times the linear stationary standard deviation of that
         coordinate under the terrain's spread (:func:`gait_sensitivity`).
     backend : {"scipy", "fast"}
-        ``"fast"`` runs each ramp pair's maps as one compiled batch.
+        ``"fast"`` runs each ramp's maps as one compiled batch.  The chain costs
+        ``ramps^2 * prod(mesh)`` maps: 7 ramps on a 21^3 mesh are 450 000 maps, about
+        15 min on the scipy path and 15 s on the fast one.
+    progress : bool
+        A progress bar over the ramps (tqdm, on stderr).
 
     Returns
     -------
     MarkovMFPT
+        ``mfpt`` and ``metastable_mfpt`` are ``inf`` when no failure can be reached
+        (from the gait, or from the quasi-stationary states).
     """
+    from .._progress import progress_bar
+
     from scipy import sparse
     from scipy.sparse.linalg import eigs, spsolve
 
@@ -212,13 +243,16 @@ def markov_mfpt(model, cycle, *, terrain, mesh=21, span=None, span_factor=10.0, 
     rows, cols, vals = [], [], []
     fail = np.zeros(R * G)
     leave = np.zeros(R * G)
-    maps = 0
+    maps = failed_maps = 0
     lifted = [np.array([sections[j].lift(z) for z in Zg]) for j in range(R)]
+    bar = progress_bar(total=R, desc="Markov chain: ramps", unit="ramp", enabled=progress)
     for i in range(R):
         starts = np.concatenate([np.array([model.on_ramp(x, dev[i] - dev[j]) for x in lifted[j]])
                                  for j in range(R)])
-        post = _steps(model, dev[i], starts, tol, backend, workers)
+        post, nf = _steps(model, dev[i], starts, tol, backend, workers)
         maps += len(starts)
+        failed_maps += nf
+        bar.update()
         ok = np.all(np.isfinite(post), axis=1)
         Z = np.full((len(post), d), np.nan)
         Z[ok] = np.array([sections[i].reduce(x) for x in post[ok]]).reshape(-1, d)
@@ -230,28 +264,43 @@ def markov_mfpt(model, cycle, *, terrain, mesh=21, span=None, span_factor=10.0, 
         rows.append(np.repeat(src[good], corners.shape[1]))
         cols.append((i * G + corners[good]).ravel())
         vals.append((prob[i] * weights[good]).ravel())
+    bar.close()
+    N = R * G
     T = sparse.csr_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
-                          shape=(R * G, R * G))
-    m = spsolve((sparse.identity(R * G, format="csc") - T).tocsc(), np.ones(R * G))
-    if R * G <= 400:
-        w, V = np.linalg.eig(T.T.toarray())
-        k = int(np.argmax(w.real))
-        lam, q = float(w[k].real), np.abs(V[:, k].real)
-    else:
-        w, V = eigs(T.T, k=1, which="LR")
-        lam, q = float(w[0].real), np.abs(V[:, 0].real)
-    q = q / q.sum()
+                          shape=(N, N))
+    # States that can never fail (a closed set without exits) walk forever: m = inf
+    # there, and (I - T) is singular on them, so the solve runs on the others only.
+    can = _can_fail(T, fail + leave)
+    m = np.full(N, np.inf)
+    sub_T = T[can][:, can]
+    if can.any():
+        m[can] = spsolve((sparse.identity(int(can.sum()), format="csc") - sub_T).tocsc(),
+                         np.ones(int(can.sum())))
+    lam, q = 1.0, np.zeros(N)
+    if can.all():
+        if N <= 400:
+            w, V = np.linalg.eig(T.T.toarray())
+            k = int(np.argmax(w.real))
+            lam, q = float(w[k].real), np.abs(V[:, k].real)
+        else:
+            w, V = eigs(T.T, k=1, which="LR")
+            lam, q = float(w[0].real), np.abs(V[:, 0].real)
+        q = q / q.sum()
     # From the gait: its first step on each ramp, then the chain.
     starts = [model.on_ramp(cycle.state, v) for v in dev]
     first = 1.0
     for i in range(R):
-        post = _steps(model, dev[i], np.array([starts[i]]), tol, backend, workers)[0]
+        (post,), nf = _steps(model, dev[i], np.array([starts[i]]), tol, backend, workers)
         maps += 1
+        failed_maps += nf
         if np.all(np.isfinite(post)):
             corners, weights, inside = _locate(grid, sections[i].reduce(post).reshape(1, d))
             if inside[0]:
-                first += prob[i] * float(weights[0] @ m[i * G + corners[0]])
+                w_i = weights[0][weights[0] > 0]
+                first += prob[i] * float(w_i @ m[i * G + corners[0][weights[0] > 0]])
     shape = (R,) + n
-    return MarkovMFPT(float(first), float(1.0 / (1.0 - lam)) if lam < 1 else math.inf, lam, terrain,
-                      grid, names, m.reshape(shape), fail.reshape(shape), leave.reshape(shape),
-                      q.reshape(shape), maps, model)
+    # An eigenvalue within rounding of 1 is a state set that (numerically) never fails.
+    meta = 1.0 / (1.0 - lam) if lam < 1.0 - 1e-12 else math.inf
+    return MarkovMFPT(float(first), float(meta), lam, terrain, grid, names, m.reshape(shape),
+                      fail.reshape(shape), leave.reshape(shape), q.reshape(shape), maps,
+                      failed_maps, model)

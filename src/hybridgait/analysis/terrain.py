@@ -269,6 +269,12 @@ def gait_sensitivity(model, cycle, *, indicators=INDICATORS, tol=None, method="D
     rows = _indicator_index(model, tuple(indicators))
     tol = DEFAULT_TOLERANCES if tol is None else tol
     n = s.size
+    if not hasattr(cycle, "success"):  # a bare state: it must be the gait's
+        r = step_map(model, s, tol=tol, method=method, backend=backend)
+        res = float(np.max(np.abs(r.state - s))) if r.success else math.inf
+        if not res < max(1e-6, 100 * tol.newton):
+            raise ValueError(f"cycle: the state is not a fixed point of the step map (residual "
+                             f"{res:.3g}); pass a LimitCycle or its state")
 
     def outputs(u):
         r = terrain_step(model, u[:n], u[n], tol=tol, method=method, backend=backend)
@@ -308,8 +314,12 @@ class FirstPassage:
         failure: censored, not counted as a fall).
     reasons : ndarray of str (N,)
         The message of the step that ended the walk (empty for survivors).
-    sigma, gamma : float
-        Slope standard deviation (of ``terrain`` when given) and mean, rad.
+    sigma : float
+        Slope standard deviation (of ``terrain`` when given), rad.
+    gamma : float
+        The walker's nominal slope ``model.gamma``, rad: the ramps are ``gamma`` plus
+        the drawn deviations (whose mean is 0 for Gaussian slopes, ``terrain.mean``
+        otherwise).
     max_steps, seed : int
     interrupted : bool
         The run was stopped (``KeyboardInterrupt``) and these are partial results:
@@ -332,6 +342,9 @@ class FirstPassage:
     def __repr__(self):
         lo, hi = self.mfpt_interval()
         part = ", interrupted" if self.interrupted else ""
+        n_failed = int(np.sum(self.status == "failed"))
+        if n_failed:  # censored integration failures: they would bias the MFPT up if many
+            part += f", censored integration failures={n_failed}"
         return (f"FirstPassage(walkers={self.walkers}, failures={self.failures}, "
                 f"mfpt={self.mfpt:.6g} steps (95 % {lo:.4g} .. {hi:.4g}), sigma={self.sigma:.6g} rad, "
                 f"gamma={self.gamma:.6g} rad, max_steps={self.max_steps}, seed={self.seed}{part})")
@@ -376,25 +389,29 @@ class FirstPassage:
         return self.attempts / self.failures if self.failures else math.inf
 
     def mfpt_interval(self, confidence=0.95) -> tuple:
-        """Two-sided ``confidence`` interval of the MFPT (steps), from the chi-square
-        interval of an exponential mean with ``failures`` events in ``attempts``
-        steps; the upper end is ``inf`` with no failure."""
+        """``confidence`` interval of the MFPT (steps), from the chi-square interval of
+        an exponential mean with ``failures`` events in ``attempts`` steps: two-sided
+        (``lo = 2 A / chi2((1 + c) / 2, 2 f + 2)``, ``hi = 2 A / chi2((1 - c) / 2, 2 f)``);
+        with no failure, the one-sided lower bound ``2 A / chi2(c, 2)`` and ``inf``."""
         from scipy.stats import chi2
 
         if not (isinstance(confidence, float) and 0 < confidence < 1):
             raise ValueError(f"confidence must be a float in (0, 1), got {confidence!r}")
         a, f = 2.0 * self.attempts, self.failures
+        if not f:
+            return float(a / chi2.ppf(confidence, 2)), math.inf
         lo = a / chi2.ppf(0.5 + confidence / 2, 2 * f + 2)
-        hi = a / chi2.ppf(0.5 - confidence / 2, 2 * f) if f else math.inf
+        hi = a / chi2.ppf(0.5 - confidence / 2, 2 * f)
         return float(lo), float(hi)
 
     def survival(self) -> tuple:
         """Kaplan-Meier estimate of the probability to complete ``k`` steps:
-        ``(k, S)`` for ``k = 0 .. max(steps) + 1``.  A straight line in ``log S`` is
-        the metastable (geometric) regime the MFPT estimate assumes."""
-        k = np.arange(int(self.steps.max(initial=0)) + 2)
-        S = np.ones(k.size)
+        ``(k, S)`` for ``k = 0`` to the last step attempted by any walk (a failing
+        step counts as attempted, so a fall at the last step shows).  A straight line
+        in ``log S`` is the metastable (geometric) regime the MFPT estimate assumes."""
         fail = self.failed
+        k = np.arange(int(np.max(self.steps + fail, initial=0)) + 1)
+        S = np.ones(k.size)
         for j in range(1, k.size):
             at_risk = np.sum(self.steps >= j) + np.sum((self.steps == j - 1) & fail)
             died = np.sum((self.steps == j - 1) & fail)
