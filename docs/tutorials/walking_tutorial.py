@@ -155,3 +155,21 @@ fig.savefig(OUT / "tutorial_kneed.png", dpi=90)
 #
 # The long diagrams of the kneed walker paper (Figures 7-9) are examples in the
 # [gallery](../gallery/index.md).
+
+# %% [markdown]
+# ## 7. Uneven ground: how long does the gait survive?
+#
+# Real ground is not a perfect slope.  `first_passage` walks many walkers on ramps
+# whose slopes are drawn per step around the nominal one and counts the steps
+# before each falls; `gait_sensitivity` linearizes the step-to-step map in the
+# ramp's slope (the gait sensitivity norm of Hobbelen and Wisse 2007).  The
+# simplest walker at this slope is fragile: a spread of a fifth of the slope
+# brings it down in a few steps (see the [terrain page](../terrain.md)).
+
+# %%
+from hybridgait.analysis import first_passage, gait_sensitivity  # noqa: E402
+
+gs = gait_sensitivity(walker, cycle)
+print(gs)
+fp = first_passage(walker, cycle, sigma=0.002, walkers=40, max_steps=200, seed=1)
+print(fp)
