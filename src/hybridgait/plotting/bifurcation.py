@@ -65,15 +65,26 @@ def plot_branch(branch, measure="step_time", *, ax=None, per_step=True, color="k
 
 
 def plot_bifurcations(branch, measure="step_time", *, ax=None, annotate=True):
-    """Mark the detected bifurcations of ``branch`` (and label their parameter values)."""
+    """Mark the detected bifurcations of ``branch`` (and label their parameter values).
+
+    Labels near one already on ``ax`` (from this call or an earlier one, e.g. the
+    branches of a period-doubling cascade) are stacked above it instead of printed
+    over it.
+    """
     if ax is None:
         _, ax = plt.subplots()
+    placed = ax.__dict__.setdefault("_hybridgait_bifurcation_labels", [])
     for b in branch.bifurcations:
         ys = _measure(b.cycle, measure)
         ax.plot([b.value] * len(ys), ys, ls="none", ms=6, mfc="none", **_MARKERS[b.kind])
         if annotate:
-            ax.annotate(f"{b.value:.5g}", (b.value, ys.max()), textcoords="offset points",
-                        xytext=(2, 6), fontsize=7, color=_MARKERS[b.kind]["color"])
+            (x0, y0), (x1, y1) = ax.dataLim.get_points()
+            dx, dy = 0.03 * max(x1 - x0, 1e-300), 0.08 * max(y1 - y0, 1e-300)
+            y = float(ys.max())
+            near = sum(1 for (u, v) in placed if abs(u - b.value) < dx and abs(v - y) < dy)
+            placed.append((b.value, y))
+            ax.annotate(f"{b.value:.5g}", (b.value, y), textcoords="offset points",
+                        xytext=(2, 6 + 8 * near), fontsize=7, color=_MARKERS[b.kind]["color"])
     return ax
 
 
