@@ -149,3 +149,13 @@ def test_markov_mfpt_rejects_bad_input(wheel, compass, compass_cycle):
         markov_mfpt(m, cycle.state, terrain=TERRAIN)
     with pytest.raises(ValueError, match="exactly one of sigma"):
         first_passage(m, cycle, sigma=0.01, terrain=TERRAIN)
+
+
+def test_chain_result_round_trips_on_disk(wheel, tmp_path):
+    m, cycle = wheel
+    r = markov_mfpt(m, cycle, terrain=TERRAIN, mesh=20)
+    hg.save(r, tmp_path / "chain.npz")
+    back = hg.load(tmp_path / "chain.npz")
+    assert back.mfpt == r.mfpt and back.terrain == TERRAIN and back.model == m
+    np.testing.assert_array_equal(back.expected_steps, r.expected_steps)
+    np.testing.assert_array_equal(back.grid[0], r.grid[0])
