@@ -493,6 +493,7 @@ def cmd_terrain(args, extra):
                "first_passage": {"sigma": fp.sigma, "walkers": fp.walkers, "max_steps": fp.max_steps,
                                  "seed": fp.seed, "failures": fp.failures, "attempts": fp.attempts,
                                  "mfpt": _num(fp.mfpt), "interval_95": [_num(lo), _num(hi)],
+                                 "no_failure": fp.failures == 0,  # then mfpt and the upper end are inf (null)
                                  "interrupted": fp.interrupted}}
     gsn_text = f"{gsn:.6g} per rad" if gsn is not None else "none (the gait is unstable)"
     _emit(args, payload, f"{cycle!r}\ngait sensitivity norm (step time, step length): {gsn_text}\n{fp!r}"
@@ -595,9 +596,10 @@ def _parser():
     backend(sp)
     sp.add_argument("--sigma", type=float, required=True,
                     help="standard deviation of each step's slope, rad")
-    sp.add_argument("--walkers", type=int, default=100)
-    sp.add_argument("--max-steps", type=int, default=1000, dest="max_steps")
-    sp.add_argument("--seed", type=int, default=0)
+    sp.add_argument("--walkers", type=int, default=100, help="walks (default 100)")
+    sp.add_argument("--max-steps", type=int, default=1000, dest="max_steps",
+                    help="steps after which a walk counts as surviving (default 1000)")
+    sp.add_argument("--seed", type=int, default=0, help="walk i draws from the stream (seed, i) (default 0)")
     sp.add_argument("--save", help="write the first-passage result (.json, .npz or .h5)")
     sp.set_defaults(func=cmd_terrain)
 

@@ -14,7 +14,7 @@ import pytest
 
 import hybridgait as hg
 from hybridgait.analysis import step_jacobian
-from hybridgait.analysis.terrain import (FirstPassage, first_passage, gait_sensitivity,
+from hybridgait.analysis.terrain import (DiscreteSlopes, FirstPassage, first_passage, gait_sensitivity,
                                          gait_sensitivity_norm, terrain_step, walk_terrain)
 
 SLOPE_MODELS = [hg.CompassGait(), hg.SimplestWalker(gamma=0.009), hg.RimlessWheel(),
@@ -365,3 +365,27 @@ def test_kneed_walker_trips_on_both_backends_alike():
     np.testing.assert_array_equal(ref.steps, fst.steps)
     assert ref.failures == 3 and set(ref.status) == {"invalid"}  # the swing foot trips
     assert all("before knee strike" in r for r in fst.reasons)
+
+
+def test_cycles_of_another_model_are_refused(compass, compass_cycle):
+    steep = compass.with_params(gamma=0.07)
+    for call in (lambda: gait_sensitivity(steep, compass_cycle),
+                 lambda: first_passage(steep, compass_cycle, sigma=0.001, walkers=1, max_steps=1),
+                 lambda: walk_terrain(steep, compass_cycle, [0.07])):
+        with pytest.raises(ValueError, match="is a gait of CompassGait"):
+            call()
+
+
+def test_displays_carry_units_and_stay_short(compass, compass_cycle, compass_gs):
+    assert "gsn=11.71" in repr(compass_gs) and "(s, m) per rad" in repr(compass_gs)
+    assert compass_gs.norm("step_time") == compass_gs.norm(["step_time"])  # a name, not its letters
+    assert "Gait sensitivity of CompassGait" in compass_gs._repr_html_()
+    w = walk_terrain(compass, compass_cycle, compass.gamma + 0.001 * np.arange(20))
+    assert len(repr(w)) < 200 and "nominal gamma" in repr(w) and "Walk of CompassGait" in w._repr_html_()
+    np.testing.assert_allclose(w.deviations, 0.001 * np.arange(20), atol=1e-15)
+    std = compass_gs.stationary_std(1e-3)
+    assert all(type(v) is float for v in std.values())
+    fp = first_passage(compass, compass_cycle, terrain=DiscreteSlopes.gaussian(0.01, 5), walkers=2,
+                       max_steps=30)
+    assert "terrain=5 ramps" in repr(fp) and "(step 0," not in fp.reasons[0]
+    assert "5 ramps" in repr(DiscreteSlopes.gaussian(0.01, 5))

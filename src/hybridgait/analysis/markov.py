@@ -45,7 +45,7 @@ import numpy as np
 from ..hybrid.simulate import check_options
 from ..hybrid.tolerances import DEFAULT_TOLERANCES
 from .step_map import step_map
-from .terrain import DiscreteSlopes, _check_count, _check_model, gait_sensitivity
+from .terrain import DiscreteSlopes, _check_count, _check_cycle_model, _check_model, gait_sensitivity
 
 __all__ = ["MarkovMFPT", "markov_mfpt"]
 
@@ -100,6 +100,20 @@ class MarkovMFPT:
             return 0.0
         fall, leave = float(np.sum(q * self.fail_probability)), float(np.sum(q * self.leave_probability))
         return leave / (fall + leave) if fall + leave > 0 else 0.0
+
+    def _repr_html_(self):
+        from .._display import html_table
+
+        rows = [("MFPT from the gait", self.mfpt, "steps"),
+                ("metastable MFPT", self.metastable_mfpt, "steps"),
+                ("eigenvalue", self.eigenvalue, ""), ("ramps", str(len(self.terrain.deviations)), ""),
+                ("terrain std", self.terrain.std, "rad"),
+                ("mesh", " x ".join(f"{g.size} {n}" for g, n in zip(self.grid, self.section_names)), ""),
+                ("leave_share", self.leave_share, ""), ("maps", str(self.maps), ""),
+                ("failed_maps", str(self.failed_maps), "")]
+        name = type(self.model).__name__ if self.model is not None else "walker"
+        return html_table(f"Markov-chain first passage of {name}", rows,
+                          note="check convergence in the mesh before quoting a number")
 
     def __repr__(self):
         mesh = "x".join(str(g.size) for g in self.grid)
@@ -212,6 +226,7 @@ def markov_mfpt(model, cycle, *, terrain, mesh=21, span=None, span_factor=10.0, 
         raise ValueError(f"terrain must be a DiscreteSlopes, got {type(terrain).__name__}")
     if not (getattr(cycle, "success", False) and getattr(cycle, "period", 0) == 1):
         raise ValueError("cycle must be a converged period-one LimitCycle")
+    _check_cycle_model(model, cycle)
     if not abs(model.gamma) + max(map(abs, terrain.deviations)) < math.pi / 2:
         raise ValueError("terrain: every ramp must have a slope in (-pi/2, pi/2) rad")
     _check_count("workers", workers)

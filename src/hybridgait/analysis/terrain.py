@@ -41,6 +41,7 @@ First passage (:func:`first_passage`)
 from __future__ import annotations
 
 import math
+import re
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -65,6 +66,32 @@ def _check_model(model):
     if not getattr(model, "slope_angles", ()) or not hasattr(model, "gamma"):
         raise ValueError(f"{type(model).__name__} does not walk on a slope (no gamma and slope "
                          "angles): terrain analysis needs a passive slope walker")
+
+
+def _check_cycle_model(model, cycle, name="cycle"):
+    """A LimitCycle that knows its model must be a gait of ``model`` (a cycle found at
+    another slope would be linearized, or walked from, at the wrong gait)."""
+    other = getattr(cycle, "model", None)
+    if other is not None and other != model:
+        raise ValueError(f"{name} is a gait of {other!r}, not of {model!r}; find the cycle of this "
+                         "model first")
+
+
+def _indicator_names(indicators):
+    return (indicators,) if isinstance(indicators, str) else tuple(indicators)
+
+
+def _step_message(k, message):
+    """``"step k: ..."`` with the single-step simulation's own step counter removed."""
+    return f"step {k}: " + re.sub(r"\(step \d+, phase", "(phase", message)
+
+
+def _indicator_units(model, indicators):
+    from .._display import state_units, units_of
+
+    tu, lu = units_of(model) if model is not None else ("", "")
+    su = dict(zip(model.state_names, state_units(model, model.state_names))) if model is not None else {}
+    return [{"step_time": tu, "step_length": lu}.get(n, su.get(n, "")) for n in indicators]
 
 
 def terrain_step(model, s, dgamma, *, tol=None, method="DOP853", backend="scipy") -> StepResult:
@@ -111,6 +138,8 @@ class TerrainWalk:
     step_lengths: np.ndarray
     status: str
     message: str
+    #: The walker; its ``gamma`` is the nominal slope the states are measured from.
+    model: object = field(default=None, repr=False, compare=False)
 
     @property
     def success(self) -> bool:
@@ -120,12 +149,38 @@ class TerrainWalk:
     def steps_done(self) -> int:
         return len(self.step_times)
 
+    @property
+    def deviations(self) -> np.ndarray:
+        """``slopes - model.gamma``: each ramp's deviation from the nominal slope, rad."""
+        return self.slopes - self.model.gamma
+
+    def __repr__(self):
+        g = f", nominal gamma={self.model.gamma:.6g} rad" if self.model is not None else ""
+        return (f"TerrainWalk(steps_done={self.steps_done} of {self.slopes.size}, status={self.status!r}, "
+                f"slopes {self.slopes.min():.6g} .. {self.slopes.max():.6g} rad{g})")
+
+    def _repr_html_(self):
+        from .._display import html_table, units_of
+
+        tu, lu = units_of(self.model)
+        rows = [("steps_done", f"{self.steps_done} of {self.slopes.size}", "steps"),
+                ("status", self.status, ""),
+                ("slopes", f"{self.slopes.min():.6g} .. {self.slopes.max():.6g}", "rad")]
+        if self.steps_done:
+            rows += [("mean step_time", float(np.mean(self.step_times)), tu),
+                     ("mean step_length", float(np.mean(self.step_lengths)), lu)]
+        name = type(self.model).__name__ if self.model is not None else "walker"
+        return html_table(f"Walk of {name} over {self.slopes.size} ramps", rows, note=self.message)
+
 
 def walk_terrain(model, x0, slopes, *, tol=None, method="DOP853", backend="scipy") -> TerrainWalk:
     """Walk from ``x0`` (a start-of-step state on ``model.gamma``, or a
-    :class:`~hybridgait.LimitCycle`) over ramps of slopes ``slopes`` (rad, one per
-    step), stopping at the first step that does not complete."""
+    :class:`~hybridgait.LimitCycle` of ``model``) over ramps of slopes ``slopes``
+    (absolute slopes in rad, one per step, e.g. ``model.gamma + deviations``; not
+    deviations, unlike :class:`DiscreteSlopes`), stopping at the first step that does
+    not complete."""
     _check_model(model)
+    _check_cycle_model(model, x0, "x0")
     s = check_state(model, getattr(x0, "state", x0), "x0")
     g = np.asarray(slopes, dtype=float).ravel()
     if g.size == 0 or not np.all(np.abs(g) < math.pi / 2):
@@ -136,12 +191,13 @@ def walk_terrain(model, x0, slopes, *, tol=None, method="DOP853", backend="scipy
         r = terrain_step(model, states[-1], gk - model.gamma, tol=tol, method=method,
                          backend=backend)
         if not r.success:
-            status, message = r.status, f"step {k} (ramp {gk:.6g} rad): {r.message}"
+            status, message = r.status, _step_message(k, f"(ramp {gk:.6g} rad) {r.message}")
             break
         states.append(r.state)
         times.append(r.step_time)
         lengths.append(r.step_length)
-    return TerrainWalk(g, np.array(states), np.array(times), np.array(lengths), status, message)
+    return TerrainWalk(g, np.array(states), np.array(times), np.array(lengths), status, message,
+                       model)
 
 
 def _indicator_index(model, names):
@@ -183,12 +239,28 @@ class GaitSensitivity:
     model: object = field(default=None, repr=False, compare=False)
 
     def __repr__(self):
+        units = ", ".join(u or "1" for u in _indicator_units(self.model, self.indicators))
         try:
-            gsn = f"{self.norm():.6g}"
+            gsn = f"{self.norm():.6g} ({units}) per rad"
         except ValueError:
-            gsn = "none (unstable)"
-        return (f"GaitSensitivity(indicators={self.indicators}, gsn={gsn} per rad, "
+            gsn = "none (the gait is unstable)"
+        return (f"GaitSensitivity(indicators={self.indicators}, gsn={gsn}, "
                 f"spectral_radius={self.spectral_radius:.4g}, B={np.array2string(self.B, precision=4)})")
+
+    def _repr_html_(self):
+        from .._display import html_table
+
+        units = _indicator_units(self.model, self.indicators)
+        try:
+            rows = [("gait sensitivity norm", self.norm(), f"({', '.join(u or '1' for u in units)}) / rad")]
+        except ValueError:
+            rows = [("gait sensitivity norm", "none (unstable gait)", "")]
+        rows.append(("spectral radius of A", self.spectral_radius, ""))
+        rows += [(f"D {n}", float(v), f"{u} / rad") for n, v, u in zip(self.indicators, self.D, units)]
+        names = self.model.state_names if self.model is not None else [f"x[{i}]" for i in range(self.B.size)]
+        rows += [(f"B {n}", float(v), "per rad") for n, v in zip(names, self.B)]
+        name = type(self.model).__name__ if self.model is not None else "walker"
+        return html_table(f"Gait sensitivity of {name} to the slope", rows)
 
     @property
     def spectral_radius(self) -> float:
@@ -197,6 +269,7 @@ class GaitSensitivity:
     def _rows(self, indicators):
         if indicators is None:
             return list(range(len(self.indicators)))
+        indicators = _indicator_names(indicators)
         bad = [n for n in indicators if n not in self.indicators]
         if bad or not indicators:
             raise ValueError(f"indicators must be a non-empty selection of {self.indicators}, "
@@ -243,9 +316,9 @@ class GaitSensitivity:
         W = self.gramian()
         var_g = np.einsum("ij,jk,ik->i", self.C, W, self.C) + self.D ** 2
         names = tuple(self.indicators)
-        out = dict(zip(names, sigma * np.sqrt(var_g)))
+        out = {n: float(sigma * math.sqrt(v)) for n, v in zip(names, var_g)}
         for name, v in zip(self.model.state_names if self.model is not None else (), np.diag(W)):
-            out.setdefault(name, sigma * math.sqrt(v))
+            out.setdefault(name, float(sigma * math.sqrt(max(v, 0.0))))
         return out
 
 
@@ -265,8 +338,10 @@ def gait_sensitivity(model, cycle, *, indicators=INDICATORS, tol=None, method="D
         raise ValueError(f"gait_sensitivity needs a period-one gait, got period {cycle.period}")
     if hasattr(cycle, "success") and not cycle.success:
         raise ValueError(f"gait_sensitivity needs a converged gait: {cycle.message}")
+    _check_cycle_model(model, cycle)
     s = check_state(model, getattr(cycle, "state", cycle), "cycle")
-    rows = _indicator_index(model, tuple(indicators))
+    indicators = _indicator_names(indicators)
+    rows = _indicator_index(model, indicators)
     tol = DEFAULT_TOLERANCES if tol is None else tol
     n = s.size
     if not hasattr(cycle, "success"):  # a bare state: it must be the gait's
@@ -339,6 +414,11 @@ class FirstPassage:
     #: The DiscreteSlopes walked on; None for Gaussian slopes of ``sigma``.
     terrain: object = None
 
+    def __post_init__(self):
+        # Statuses and messages are strings of any length (a loaded file gives <U arrays).
+        object.__setattr__(self, "status", np.asarray(self.status, dtype=object))
+        object.__setattr__(self, "reasons", np.asarray(self.reasons, dtype=object))
+
     def __repr__(self):
         lo, hi = self.mfpt_interval()
         part = ", interrupted" if self.interrupted else ""
@@ -346,8 +426,13 @@ class FirstPassage:
         if n_failed:  # censored integration failures: they would bias the MFPT up if many
             part += f", censored integration failures={n_failed}"
         return (f"FirstPassage(walkers={self.walkers}, failures={self.failures}, "
-                f"mfpt={self.mfpt:.6g} steps (95 % {lo:.4g} .. {hi:.4g}), sigma={self.sigma:.6g} rad, "
+                f"mfpt={self.mfpt:.6g} steps (95 % {lo:.4g} .. {hi:.4g}), {self._ground()}, "
                 f"gamma={self.gamma:.6g} rad, max_steps={self.max_steps}, seed={self.seed}{part})")
+
+    def _ground(self):
+        if self.terrain is None:
+            return f"sigma={self.sigma:.6g} rad"
+        return f"terrain={len(self.terrain.deviations)} ramps (std {self.sigma:.6g} rad)"
 
     def _repr_html_(self):
         from .._display import html_table
@@ -356,7 +441,7 @@ class FirstPassage:
         name = type(self.model).__name__ if self.model is not None else "walker"
         rows = [("walkers", str(self.walkers), ""), ("failures", str(self.failures), ""),
                 ("MFPT", self.mfpt, "steps"), ("95 % interval", f"{lo:.4g} .. {hi:.4g}", "steps"),
-                ("sigma", self.sigma, "rad"), ("gamma", self.gamma, "rad"),
+                ("slopes", self._ground(), ""), ("gamma", self.gamma, "rad"),
                 ("max_steps", str(self.max_steps), "steps"), ("seed", str(self.seed), "")]
         rows += [(f"status {k}", str(int(np.sum(self.status == k))), "walks")
                  for k in dict.fromkeys(self.status.tolist())]
@@ -434,6 +519,10 @@ class DiscreteSlopes:
 
     deviations: tuple
     probabilities: tuple
+
+    def __repr__(self):
+        return (f"DiscreteSlopes({len(self.deviations)} ramps, deviations {self.deviations[0]:.4g} .. "
+                f"{self.deviations[-1]:.4g} rad, mean {self.mean:.3g}, std {self.std:.4g} rad)")
 
     def __post_init__(self):
         d = np.asarray(self.deviations, float)
@@ -537,6 +626,7 @@ def first_passage(model, start, *, sigma=None, terrain=None, walkers=100, max_st
     _check_count("workers", workers)
     if backend not in ("scipy", "fast"):
         raise ValueError(f"backend must be 'scipy' or 'fast', got {backend!r}")
+    _check_cycle_model(model, start, "start")
     s0 = check_state(model, getattr(start, "state", start), "start")
     idx = [model.state_names.index(n) for n in model.slope_angles]
     S = np.tile(s0, (walkers, 1))
@@ -551,7 +641,7 @@ def first_passage(model, start, *, sigma=None, terrain=None, walkers=100, max_st
 
     def end(i, r, k):
         alive[i] = False
-        status[i], reasons[i] = r.status, f"step {k}: {r.message}"
+        status[i], reasons[i] = r.status, _step_message(k, r.message)
 
     try:
         for k in range(max_steps):
