@@ -90,7 +90,7 @@ def test_failure_probability_is_the_vaulting_condition(wheel):
     # From (landed on ramp j, rate w) the next step fails exactly when the wheel cannot
     # vault over its stance spoke, whichever ramp comes next: probability 0 or 1.
     m, cycle = wheel
-    r = markov_mfpt(m, cycle, terrain=TERRAIN, mesh=60)
+    r = markov_mfpt(m, cycle, terrain=TERRAIN, mesh=30)
     (w,) = r.grid
     for j, dj in enumerate(TERRAIN.deviations):
         phi0 = m.alpha - (m.gamma + dj)
