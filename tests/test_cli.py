@@ -210,8 +210,10 @@ def test_terrain_matches_the_api_and_saves(tmp_path):
     assert json.loads(out)["gait_sensitivity_norm"] == pytest.approx(
         gait_sensitivity_norm(model, cycle), rel=1e-9)
     saved = hg.load(tmp_path / "fp.json")
-    np.testing.assert_array_equal(saved.steps, ref.steps)
-    assert type(saved.model) is hg.RimlessWheel
+    np.testing.assert_array_equal(saved["first_passage"].steps, ref.steps)
+    assert type(saved["first_passage"].model) is hg.RimlessWheel
+    assert saved["cycle"].step_time == pytest.approx(cycle.step_time, rel=1e-9)
+    assert saved["gait_sensitivity"].norm() == pytest.approx(json.loads(out)["gait_sensitivity_norm"])
     rc, out, err = run("terrain", "biped7", "--sigma", "0.01")
     assert rc == 2 and "passive slope walker" in err
     rc, out, err = run("terrain", "rimless", "--sigma", "-1")

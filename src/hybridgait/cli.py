@@ -480,13 +480,14 @@ def cmd_terrain(args, extra):
         _emit(args, {"model": _model_json(args.model, model), "cycle": _cycle_json(cycle)},
               repr(cycle))
         return 1
-    gsn = None
+    gsn = gs = None
     if cycle.stable:
-        gsn = gait_sensitivity(model, cycle, tol=tol, backend=args.backend).norm()
+        gs = gait_sensitivity(model, cycle, tol=tol, backend=args.backend)
+        gsn = gs.norm()
     fp = first_passage(model, cycle, sigma=args.sigma, walkers=args.walkers, max_steps=args.max_steps,
                        seed=args.seed, backend=args.backend, tol=tol)
     if args.save:
-        hg.save(fp, args.save)
+        hg.save({"cycle": cycle, "gait_sensitivity": gs, "first_passage": fp}, args.save)
     lo, hi = fp.mfpt_interval()
     payload = {"model": _model_json(args.model, model), "cycle": _cycle_json(cycle),
                "gait_sensitivity_norm": _num(gsn) if gsn is not None else None,
@@ -600,7 +601,8 @@ def _parser():
     sp.add_argument("--max-steps", type=int, default=1000, dest="max_steps",
                     help="steps after which a walk counts as surviving (default 1000)")
     sp.add_argument("--seed", type=int, default=0, help="walk i draws from the stream (seed, i) (default 0)")
-    sp.add_argument("--save", help="write the first-passage result (.json, .npz or .h5)")
+    sp.add_argument("--save", help="write the cycle, gait sensitivity and first passage, a dict "
+                                   "(.json, .npz or .h5)")
     sp.set_defaults(func=cmd_terrain)
 
     sp = sub.add_parser("show", help="print a saved result")
