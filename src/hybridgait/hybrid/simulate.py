@@ -16,7 +16,7 @@ def check_model(model, name="model"):
     if isinstance(model, type):
         raise ValueError(f"{name} must be a walker instance, e.g. {model.__name__}(), got the class "
                          f"{model.__name__} itself")
-    if not (hasattr(model, "state_names") and hasattr(model, "hybrid_system")):
+    if not (hasattr(model, "state_names") and (hasattr(model, "hybrid_system") or hasattr(model, "hybrid"))):
         raise ValueError(f"{name} must be a walker model (CompassGait(), KneedWalker(), ...), got "
                          f"{type(model).__name__}")
     return model
