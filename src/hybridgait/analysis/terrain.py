@@ -103,9 +103,10 @@ def terrain_step(model, s, dgamma, *, tol=None, method="DOP853", backend="scipy"
     """
     _check_model(model)
     m = model.with_params(gamma=model.gamma + float(dgamma)) if dgamma else model
-    # The start state was checked on the ramp it landed on (check_state below, or the
-    # previous step's impact); on the new ramp the trailing foot lies below the ramp's
-    # extension behind the stance foot, so the model's one-slope check does not apply.
+    # The start state is physical on the ramp it landed on (the walk's first state is
+    # checked by walk_terrain / first_passage, later ones come from an impact); on the
+    # new ramp the trailing foot lies below the ramp's extension behind the stance foot,
+    # so the model's one-slope check does not apply (shape and finiteness still do).
     r = step_map(m, model.on_ramp(s, dgamma), tol=tol, method=method, backend=backend,
                  validate=False)
     if not r.success:
