@@ -569,8 +569,13 @@ def _param_rows(model, base, params, N):
     names = list(params)
     cols = {k: np.broadcast_to(np.asarray(v, float), (N,)) for k, v in params.items()}
     rows = np.empty((N, base.size))
+    seen = {}  # rows of repeated values (a discrete terrain's few slopes) are built once
     for k in range(N):
-        rows[k] = model.with_params(**{c: float(cols[c][k]) for c in names}).p
+        key = tuple(float(cols[c][k]) for c in names)
+        row = seen.get(key)
+        if row is None:
+            row = seen[key] = model.with_params(**dict(zip(names, key))).p
+        rows[k] = row
     return rows
 
 
