@@ -498,10 +498,7 @@ def continue_cycles(model, param, *, start, stop, method="pseudo-arclength", ste
         p0 = check_param(model, param, setter)
     else:
         p0 = _closed_loop_param(model, controller, param, setter)[1]
-    try:
-        check_options(backend, integrator)
-    except ValueError as exc:
-        raise ValueError(str(exc).replace("method", "integrator")) from None
+    check_options(backend, integrator, method_name="integrator")
     if backend == "fast":
         from ..fast import require
 

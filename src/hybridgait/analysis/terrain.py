@@ -46,7 +46,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..hybrid.simulate import check_state
+from ..hybrid.simulate import check_options, check_state
 from ..hybrid.tolerances import DEFAULT_TOLERANCES
 from .jacobian import fd_jacobian
 from .step_map import StepResult, step_map
@@ -625,8 +625,9 @@ def first_passage(model, start, *, sigma=None, terrain=None, walkers=100, max_st
     _check_count("max_steps", max_steps)
     _check_count("seed", seed, 0)
     _check_count("workers", workers)
-    if backend not in ("scipy", "fast"):
-        raise ValueError(f"backend must be 'scipy' or 'fast', got {backend!r}")
+    check_options(backend, method)
+    if backend == "fast":
+        from ..fast import step_map_batch
     _check_cycle_model(model, start, "start")
     s0 = check_state(model, getattr(start, "state", start), "start")
     idx = [model.state_names.index(n) for n in model.slope_angles]
@@ -637,7 +638,7 @@ def first_passage(model, start, *, sigma=None, terrain=None, walkers=100, max_st
     alive = np.ones(walkers, dtype=bool)
     rngs = [np.random.default_rng([seed, i]) for i in range(walkers)]
     block = min(max_steps, 256)
-    noise = np.empty((walkers, block))
+    devs = np.empty((walkers, block))  # each walk's next ramp deviations, drawn by block
     interrupted = False
 
     def end(i, r, k):
@@ -651,11 +652,9 @@ def first_passage(model, start, *, sigma=None, terrain=None, walkers=100, max_st
                 break
             if k % block == 0:  # the next draws of each walk still going
                 for i in rows:
-                    noise[i] = draw(rngs[i], block)
-            d = noise[rows, k % block]
+                    devs[i] = draw(rngs[i], block)
+            d = devs[rows, k % block]
             if backend == "fast":
-                from ..fast import step_map_batch
-
                 X = S[rows].copy()
                 X[:, idx] += d[:, None]
                 # One chunk per thread: the walks still going share the cores.

@@ -22,17 +22,19 @@ def check_model(model, name="model"):
     return model
 
 
-def check_options(backend="scipy", method="DOP853"):
+def check_options(backend="scipy", method="DOP853", method_name="method"):
     """Raise ``ValueError`` for an unknown ``backend`` or integration ``method``, before
-    any computation (a typo must not become a failed result)."""
+    any computation (a typo must not become a failed result).  ``method_name`` is the
+    caller's name for the integration method (``continue_cycles`` calls it
+    ``integrator``)."""
     from .integrate import METHODS
 
     if backend not in ("scipy", "fast"):
         raise ValueError(f"backend must be 'scipy' or 'fast', got {backend!r}")
     if method not in METHODS:
-        raise ValueError(f"method must be one of {sorted(METHODS)}, got {method!r}")
+        raise ValueError(f"{method_name} must be one of {sorted(METHODS)}, got {method!r}")
     if backend == "fast" and method != "DOP853":
-        raise ValueError(f"backend='fast' integrates with DOP853 only, got method={method!r}")
+        raise ValueError(f"backend='fast' integrates with DOP853 only, got {method_name}={method!r}")
 
 
 def check_state(model, x0, name="x0", validate=True):
