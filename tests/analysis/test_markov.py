@@ -142,7 +142,7 @@ def test_markov_mfpt_rejects_bad_input(wheel, compass, compass_cycle):
     with pytest.raises(ValueError, match="mesh must be"):
         markov_mfpt(compass, compass_cycle, terrain=TERRAIN, mesh=(5, 5))
     with pytest.raises(ValueError, match="span must be"):
-        markov_mfpt(m, cycle, terrain=TERRAIN, span=[-1.0])
+        markov_mfpt(m, cycle, terrain=TERRAIN, mesh=21, span=[-1.0])
     with pytest.raises(ValueError, match="backend"):
         markov_mfpt(m, cycle, terrain=TERRAIN, backend="gpu")
     with pytest.raises(ValueError, match="converged period-one"):
@@ -159,3 +159,153 @@ def test_chain_result_round_trips_on_disk(wheel, tmp_path):
     assert back.mfpt == r.mfpt and back.terrain == TERRAIN and back.model == m
     np.testing.assert_array_equal(back.expected_steps, r.expected_steps)
     np.testing.assert_array_equal(back.grid[0], r.grid[0])
+
+
+# --- The reachable-set mesh -------------------------------------------------------
+
+COMPASS_TERRAIN = DiscreteSlopes.gaussian(0.0045, 7)
+
+
+def _backend():
+    fast = pytest.importorskip("hybridgait.fast")
+    return "fast" if fast.available() else "scipy"
+
+
+def _whitened(model, cycle, terrain):
+    """The chain's metric, from the public linearization: ``w = W (z - z*)`` with
+    ``W' W`` the inverse stationary covariance of the section coordinates."""
+    from hybridgait.analysis import gait_sensitivity
+
+    sec = model.hybrid.section
+    zs = sec.reduce(cycle.state)
+    x0 = np.asarray(cycle.state, float)
+    Rz = np.array([sec.reduce(x0 + e) - zs for e in np.eye(x0.size)]).T
+    P = Rz @ gait_sensitivity(model, cycle).gramian() @ Rz.T * terrain.std ** 2
+    L = np.linalg.cholesky(P)
+    return lambda Z: np.linalg.solve(L, (np.atleast_2d(Z) - zs).T).T
+
+
+@pytest.fixture(scope="module")
+def compass_chain(compass, compass_cycle):
+    return markov_mfpt(compass, compass_cycle, terrain=COMPASS_TERRAIN, mesh="reachable", radius=1.0,
+                       backend=_backend())
+
+
+def test_reachable_mesh_is_spaced_and_covers_every_image(compass, compass_cycle, compass_chain):
+    # Byl and Tedrake's mesh: it starts at the gait, no two points are within
+    # ``radius`` of each other, and the image of every mesh point, from every last ramp
+    # on every next ramp, is within ``radius`` of a mesh point.  The images are
+    # recomputed here with the public terrain step, independently of the chain.
+    from scipy.spatial.distance import pdist
+
+    from hybridgait.analysis import terrain_step
+
+    r, m = compass_chain, compass
+    white = _whitened(m, compass_cycle, COMPASS_TERRAIN)
+    W = white(r.points)
+    assert r.mesh_kind == "reachable" and r.complete and r.grid == ()
+    np.testing.assert_array_equal(r.points[0], m.hybrid.section.reduce(compass_cycle.state))
+    assert 50 < len(r.points) < 1000 and r.expected_steps.shape == (7, len(r.points))
+    assert pdist(W).min() > 1.0
+    dev, prob = np.asarray(COMPASS_TERRAIN.deviations), np.asarray(COMPASS_TERRAIN.probabilities)
+    sec = [m.with_params(gamma=m.gamma + v).hybrid.section for v in dev]
+    rng = np.random.default_rng(3)
+    for p in rng.choice(len(r.points), size=12, replace=False):
+        for j in rng.choice(7, size=2, replace=False):
+            s = m.on_ramp(sec[j].lift(r.points[p]), -dev[j])  # nominal frame
+            fails = 0.0
+            for i in range(7):
+                step = terrain_step(m, s, dev[i])
+                if not step.success:
+                    fails += prob[i]
+                    continue
+                z = sec[i].reduce(m.on_ramp(step.state, dev[i]))
+                assert np.min(np.linalg.norm(W - white(z), axis=1)) <= 1.0 + 1e-9
+            assert r.fail_probability[j, p] == pytest.approx(fails, abs=1e-12)
+    assert r.leave_share == 0.0 and r.failed_maps == 0
+    assert r.maps == 49 * len(r.points) + 7
+    assert "reachable" in repr(r) and "reachable points" in r._repr_html_()
+
+
+def test_reachable_mesh_converges_where_the_grid_does_not(compass, compass_cycle, compass_chain):
+    # The compass gait's 3-D section (docs/terrain.md): a 25^3 grid gives 24 steps
+    # against about 52 by Monte Carlo.  The reachable-set mesh is within 20 % at 800
+    # points and keeps rising towards Monte Carlo as its radius shrinks.
+    fine = markov_mfpt(compass, compass_cycle, terrain=COMPASS_TERRAIN, mesh="reachable", radius=0.5,
+                       backend=_backend())
+    mc = first_passage(compass, compass_cycle, terrain=COMPASS_TERRAIN, walkers=1000,
+                       max_steps=3000, seed=1, backend=_backend())
+    lo, hi = mc.mfpt_interval(0.99)
+    assert compass_chain.mfpt < fine.mfpt < hi
+    assert fine.mfpt > 0.8 * lo
+    assert 500 < len(fine.points) < 1200 and fine.complete
+
+
+@pytest.mark.slow
+def test_reachable_mesh_reaches_the_monte_carlo_mfpt(compass, compass_cycle):
+    # At radius 0.2 (about 10 000 points, 480 000 maps) the chain is within 5 % of a
+    # Monte Carlo of 20 000 walkers (2 % at 95 %), from below.
+    backend = _backend()
+    coarse = markov_mfpt(compass, compass_cycle, terrain=COMPASS_TERRAIN, mesh="reachable",
+                         radius=0.3, backend=backend)
+    fine = markov_mfpt(compass, compass_cycle, terrain=COMPASS_TERRAIN, mesh="reachable",
+                       radius=0.2, backend=backend)
+    mc = first_passage(compass, compass_cycle, terrain=COMPASS_TERRAIN, walkers=20_000,
+                       max_steps=3000, seed=1, backend=backend)
+    assert coarse.mfpt < fine.mfpt < mc.mfpt_interval(0.99)[1]
+    assert fine.mfpt == pytest.approx(mc.mfpt, rel=0.05)
+
+
+def test_reachable_mesh_on_a_1d_section_matches_the_closed_form(wheel):
+    # On the rimless wheel's 1-D section the reachable-set mesh interpolates linearly
+    # between neighbours; at its default radius there, 0.005 sd (about 900 points), it
+    # is within 1 % of the closed-form Monte Carlo, as the 1600-point grid is.
+    m, cycle = wheel
+    r = markov_mfpt(m, cycle, terrain=TERRAIN, backend=_backend())
+    assert r.mesh_kind == "reachable" and r.radius == 0.005 and 700 < len(r.points) < 1100
+    assert r.mfpt == pytest.approx(closed_form_mfpt(m, abs(cycle.state[1]), TERRAIN), rel=0.01)
+    assert r.complete and r.leave_share == 0.0 and np.isclose(r.quasi_stationary.sum(), 1.0)
+
+
+def test_a_capped_reachable_mesh_says_so(compass, compass_cycle):
+    r = markov_mfpt(compass, compass_cycle, terrain=COMPASS_TERRAIN, mesh="reachable", radius=0.5,
+                    max_points=40, backend=_backend())
+    assert len(r.points) == 40 and not r.complete
+    assert r.leave_share > 0.0  # the images it does not cover count as leaving
+    assert "incomplete" in repr(r)
+
+
+def test_reachable_mesh_rejects_bad_input(wheel):
+    m, cycle = wheel
+    with pytest.raises(ValueError, match="radius must be"):
+        markov_mfpt(m, cycle, terrain=TERRAIN, mesh="reachable", radius=0.0)
+    with pytest.raises(ValueError, match="span sets a rectangular"):
+        markov_mfpt(m, cycle, terrain=TERRAIN, span=[0.1])  # the default mesh is "reachable"
+    with pytest.raises(ValueError, match="or 'reachable'"):
+        markov_mfpt(m, cycle, terrain=TERRAIN, mesh="adaptive")
+    with pytest.raises(ValueError, match="max_points"):
+        markov_mfpt(m, cycle, terrain=TERRAIN, mesh="reachable", max_points=0)
+
+
+def test_reachable_chain_round_trips_on_disk(wheel, tmp_path):
+    m, cycle = wheel
+    r = markov_mfpt(m, cycle, terrain=TERRAIN, mesh="reachable", radius=0.1, backend=_backend())
+    hg.save(r, tmp_path / "chain.json")
+    back = hg.load(tmp_path / "chain.json")
+    assert back.mesh_kind == "reachable" and back.radius == 0.1 and back.mfpt == r.mfpt
+    np.testing.assert_array_equal(back.points, r.points)
+    assert back.mesh_size == r.mesh_size == len(r.points)
+
+
+def test_expected_steps_solver_matches_a_direct_solve():
+    # The iterative solve of (I - T) m = 1 against LU, on a random substochastic chain.
+    from scipy import sparse
+    from scipy.sparse.linalg import spsolve
+
+    from hybridgait.analysis.markov import _expected_steps
+
+    rng = np.random.default_rng(0)
+    T = sparse.random(1000, 1000, density=0.005, random_state=rng, format="csr")
+    T = sparse.diags(0.995 / np.maximum(np.asarray(T.sum(axis=1)).ravel(), 1e-300)) @ T
+    A = (sparse.identity(1000) - T).tocsc()
+    np.testing.assert_allclose(_expected_steps(A), spsolve(A, np.ones(1000)), rtol=1e-9)

@@ -12,14 +12,29 @@ The chain
     :class:`~hybridgait.analysis.terrain.DiscreteSlopes` terrain.  Its state is the
     ramp ``j`` the walker last landed on and the post-impact state ``z`` on that
     ramp's Poincaré section (the model's section coordinates, in that ramp's frame),
-    ``z`` on a rectangular mesh around the gait's ``z*``.  From ``(j, z)``, ramp ``i``
-    (probability ``p_i``): the same configuration described on ramp ``i``
-    (``on_ramp(lift(z), d_i - d_j)``), one step at slope ``gamma + d_i``, ``z'`` on
-    ramp ``i``'s section.  The probability goes to the ``2^d`` mesh points of the cell
-    around ``z'`` with multilinear weights.  A step that fails (a fall, a trip, no
-    impact) goes to the absorbing failure state, and so does a ``z'`` outside the
-    mesh: that part is mesh error, not a fall, and is reported separately
-    (:attr:`MarkovMFPT.leave_share`) so that the mesh can be enlarged.
+    ``z`` one of the mesh points.  From ``(j, z)``, ramp ``i`` (probability ``p_i``):
+    the same configuration described on ramp ``i`` (``on_ramp(lift(z), d_i - d_j)``),
+    one step at slope ``gamma + d_i``, ``z'`` on ramp ``i``'s section.  The
+    probability goes to the mesh points around ``z'`` with interpolation weights.  A
+    step that fails (a fall, a trip, no impact) goes to the absorbing failure state,
+    and so does a ``z'`` outside the mesh: that part is mesh error, not a fall, and is
+    reported separately (:attr:`MarkovMFPT.leave_share`) so that the mesh can be
+    enlarged.
+
+Meshes
+    ``mesh=21`` (or one count per coordinate): a rectangular grid around the gait's
+    ``z*``, ``span_factor`` linear standard deviations wide, multilinear weights on the
+    ``2^d`` corners of the cell around ``z'``.  ``mesh="reachable"``: the mesh of Byl
+    and Tedrake that follows the reachable set.  It starts at ``z*`` and adds every
+    image ``z'`` (of a mesh point, from any last ramp, on any next ramp) farther than
+    ``radius`` from all mesh points, until none is; distances are measured in the
+    linear stationary standard deviations (the covariance of
+    :meth:`~hybridgait.analysis.terrain.GaitSensitivity.gramian` under the terrain's
+    spread, whitened).  Weights are barycentric on the Delaunay simplex around ``z'``
+    (linear between neighbours on a 1-D section), the nearest mesh point outside the
+    mesh's hull, which every image is within ``radius`` of.  Mesh points sit only where
+    the walker goes, so the resolution is spent there; on the compass gait's 3-D
+    section it converges where the rectangular mesh does not (``docs/terrain.md``).
 
 Results
     Expected steps to failure ``m`` from every mesh state solve ``(I - T) m = 1``
@@ -31,8 +46,9 @@ Results
 
 Accuracy
     The chain is exact for the discretized terrain up to the mesh interpolation;
-    refine ``mesh`` until the MFPT stops changing, and keep ``leave_share`` small.
-    It uses ``len(terrain.deviations)**2 * prod(mesh)`` step maps.
+    refine ``mesh`` (or ``radius``) until the MFPT stops changing, and keep
+    ``leave_share`` small.  It uses ``len(terrain.deviations)**2`` step maps per mesh
+    point.
 """
 from __future__ import annotations
 
@@ -65,16 +81,30 @@ class MarkovMFPT:
         Largest eigenvalue of the transition matrix among the non-failed states.
     terrain : DiscreteSlopes
     grid : tuple of ndarray
-        Mesh values of each section coordinate (``section_names``).
+        Rectangular mesh: the values of each section coordinate (``section_names``).
+        Empty for a reachable-set mesh.
+    section_names : tuple of str
     expected_steps, fail_probability, leave_probability, quasi_stationary : ndarray
-        Per chain state, shape ``(ramps, *mesh)``: expected steps to failure; the
-        probability that the next step fails; that it leaves the mesh; the
+        Per chain state, shape ``(ramps, *mesh)`` on a rectangular mesh and
+        ``(ramps, len(points))`` on a reachable-set mesh: expected steps to failure;
+        the probability that the next step fails; that it leaves the mesh; the
         quasi-stationary distribution (sums to 1).
     maps : int
         Step maps computed.
     failed_maps : int
         Of those, integrations that failed (counted as failures, as a fall would be;
         :func:`first_passage` censors them instead): should be 0.
+    points : ndarray
+        The mesh points, ``(G, d)`` section coordinates, in the order of the last axis
+        (axes) of ``expected_steps``; on a rectangular mesh, the grid flattened in C
+        order.  ``points[0]`` of a reachable-set mesh is the gait's ``z*``.
+    mesh_kind : {"grid", "reachable"}
+    radius : float
+        Reachable-set mesh: the spacing, in linear stationary standard deviations
+        (NaN on a rectangular mesh).
+    complete : bool
+        False when a reachable-set mesh stopped at ``max_points`` before covering
+        every image: the images it does not cover count as leaving the mesh.
     """
 
     mfpt: float
@@ -90,6 +120,21 @@ class MarkovMFPT:
     maps: int = 0
     failed_maps: int = 0
     model: object = field(default=None, repr=False, compare=False)
+    points: np.ndarray = field(default=None, repr=False)
+    mesh_kind: str = "grid"
+    radius: float = math.nan
+    complete: bool = True
+
+    @property
+    def mesh_size(self) -> int:
+        """Number of mesh points (chain states per ramp)."""
+        return int(np.prod([g.size for g in self.grid])) if self.mesh_kind == "grid" else len(self.points)
+
+    def _mesh_text(self, sep):
+        if self.mesh_kind == "grid":
+            return sep.join(f"{g.size} {n}" for g, n in zip(self.grid, self.section_names))
+        text = f"{self.mesh_size} reachable points, radius {self.radius:g} sd"
+        return text if self.complete else text + " (incomplete: max_points)"
 
     @property
     def leave_share(self) -> float:
@@ -108,7 +153,7 @@ class MarkovMFPT:
                 ("metastable MFPT", self.metastable_mfpt, "steps"),
                 ("eigenvalue", self.eigenvalue, ""), ("ramps", str(len(self.terrain.deviations)), ""),
                 ("terrain std", self.terrain.std, "rad"),
-                ("mesh", " x ".join(f"{g.size} {n}" for g, n in zip(self.grid, self.section_names)), ""),
+                ("mesh", self._mesh_text(" x "), ""),
                 ("leave_share", self.leave_share, ""), ("maps", str(self.maps), ""),
                 ("failed_maps", str(self.failed_maps), "")]
         name = type(self.model).__name__ if self.model is not None else "walker"
@@ -116,7 +161,8 @@ class MarkovMFPT:
                           note="check convergence in the mesh before quoting a number")
 
     def __repr__(self):
-        mesh = "x".join(str(g.size) for g in self.grid)
+        mesh = ("x".join(str(g.size) for g in self.grid) if self.mesh_kind == "grid"
+                else f"{self.mesh_size} reachable (radius {self.radius:g}{'' if self.complete else ', incomplete'})")
         return (f"MarkovMFPT(mfpt={self.mfpt:.6g} steps, metastable_mfpt={self.metastable_mfpt:.6g} steps, "
                 f"ramps={len(self.terrain.deviations)}, mesh={mesh} on {self.section_names}, "
                 f"leave_share={self.leave_share:.3g}, maps={self.maps})")
@@ -148,6 +194,43 @@ def _steps(model, dev, X, tol, backend, workers):
     return out, failed
 
 
+@dataclass
+class _Chain:
+    """The terrain and the sections of one chain, and the step maps of mesh points."""
+
+    model: object
+    dev: np.ndarray
+    prob: np.ndarray
+    sections: list
+    tol: object
+    backend: str
+    workers: int
+    maps: int = 0
+    failed_maps: int = 0
+
+    @property
+    def ramps(self) -> int:
+        return self.dev.size
+
+    def images(self, Z):
+        """``z'`` of every (next ramp ``i``, last ramp ``j``, point ``p``) from the mesh
+        points ``Z`` (P, d): shape ``(ramps, ramps, P, d)``, NaN for steps that fail."""
+        R, (P, d) = self.ramps, Z.shape
+        out = np.full((R, R, P, d), np.nan)
+        lifted = [np.array([self.sections[j].lift(z) for z in Z]) for j in range(R)]
+        for i in range(R):
+            starts = np.concatenate([np.array([self.model.on_ramp(x, self.dev[i] - self.dev[j])
+                                               for x in lifted[j]]) for j in range(R)])
+            post, nf = _steps(self.model, self.dev[i], starts, self.tol, self.backend, self.workers)
+            self.maps += len(starts)
+            self.failed_maps += nf
+            ok = np.all(np.isfinite(post), axis=1)
+            Zi = np.full((len(post), d), np.nan)
+            Zi[ok] = np.array([self.sections[i].reduce(x) for x in post[ok]]).reshape(-1, d)
+            out[i] = Zi.reshape(R, P, d)
+        return out
+
+
 def _can_fail(T, exits):
     """States from which the failure state is reachable: those with an exit, and
     (backwards through the nonzero pattern of ``T``) every state leading to one."""
@@ -162,30 +245,148 @@ def _can_fail(T, exits):
     return reach
 
 
-def _locate(grid, Z):
-    """Multilinear interpolation of the points ``Z`` (N, d) on ``grid``: (corners
-    (N, 2^d) flat indices, weights (N, 2^d), inside (N,) bool)."""
-    N, d = Z.shape
-    shape = tuple(g.size for g in grid)
-    lo = np.empty((N, d), dtype=np.int64)
-    t = np.empty((N, d))
-    inside = np.all(np.isfinite(Z), axis=1)
-    for k, g in enumerate(grid):
-        zk = np.where(np.isfinite(Z[:, k]), Z[:, k], g[0])
-        inside &= (zk >= g[0]) & (zk <= g[-1])
-        i = np.clip(np.searchsorted(g, zk, side="right") - 1, 0, g.size - 2)
-        lo[:, k] = i
-        t[:, k] = np.clip((zk - g[i]) / (g[i + 1] - g[i]), 0.0, 1.0)
-    corners, weights = [], []
-    for bits in product((0, 1), repeat=d):
-        b = np.array(bits)
-        corners.append(np.ravel_multi_index(tuple((lo + b).T), shape))
-        weights.append(np.prod(np.where(b == 1, t, 1.0 - t), axis=1))
-    return np.array(corners).T, np.array(weights).T, inside
+class _Grid:
+    """A rectangular mesh with multilinear interpolation."""
+
+    def __init__(self, grid):
+        self.grid = grid
+        self.points = np.array(np.meshgrid(*grid, indexing="ij")).reshape(len(grid), -1).T
+
+    def locate(self, Z):
+        """(corners (N, 2^d) point indices, weights (N, 2^d), inside (N,) bool)."""
+        N, d = Z.shape
+        grid = self.grid
+        shape = tuple(g.size for g in grid)
+        lo = np.empty((N, d), dtype=np.int64)
+        t = np.empty((N, d))
+        inside = np.all(np.isfinite(Z), axis=1)
+        for k, g in enumerate(grid):
+            zk = np.where(np.isfinite(Z[:, k]), Z[:, k], g[0])
+            inside &= (zk >= g[0]) & (zk <= g[-1])
+            i = np.clip(np.searchsorted(g, zk, side="right") - 1, 0, g.size - 2)
+            lo[:, k] = i
+            t[:, k] = np.clip((zk - g[i]) / (g[i + 1] - g[i]), 0.0, 1.0)
+        corners, weights = [], []
+        for bits in product((0, 1), repeat=d):
+            b = np.array(bits)
+            corners.append(np.ravel_multi_index(tuple((lo + b).T), shape))
+            weights.append(np.prod(np.where(b == 1, t, 1.0 - t), axis=1))
+        return np.array(corners).T, np.array(weights).T, inside
 
 
-def markov_mfpt(model, cycle, *, terrain, mesh=21, span=None, span_factor=10.0, tol=None,
-                backend="scipy", workers=2, progress=False) -> MarkovMFPT:
+class _Scattered:
+    """Scattered mesh points in whitened coordinates ``w = W (z - z*)``: barycentric
+    weights on the Delaunay simplex around a point (linear between neighbours in 1-D),
+    the nearest point outside the hull, "inside" when within the hull or within
+    ``radius`` of the nearest point."""
+
+    def __init__(self, points, whiten, radius):
+        from scipy.spatial import cKDTree
+
+        self.points, self.whiten, self.radius = points, whiten, radius
+        self.w = whiten(points)
+        self.tree = cKDTree(self.w)
+        self.tri = None
+        d = points.shape[1]
+        if d > 1 and len(points) > d + 1:
+            from scipy.spatial import Delaunay, QhullError
+
+            try:
+                self.tri = Delaunay(self.w)
+            except QhullError:  # flat point sets: nearest points only
+                self.tri = None
+        self.order = np.argsort(self.w[:, 0]) if d == 1 else None
+
+    def locate(self, Z):
+        N, d = Z.shape
+        corners = np.zeros((N, d + 1), dtype=np.int64)
+        weights = np.zeros((N, d + 1))
+        finite = np.all(np.isfinite(Z), axis=1)
+        w = self.whiten(np.where(finite[:, None], Z, self.points[0]))
+        dist, near = self.tree.query(w)
+        corners[:, 0], weights[:, 0] = near, 1.0
+        inside = finite & (dist <= self.radius * (1 + 1e-9))
+        if d == 1 and len(self.points) > 1:
+            ws = self.w[self.order, 0]
+            k = np.searchsorted(ws, w[:, 0], side="right") - 1
+            mid = finite & (k >= 0) & (k < ws.size - 1)
+            k = k[mid]
+            t = (w[mid, 0] - ws[k]) / (ws[k + 1] - ws[k])
+            corners[mid, 0], corners[mid, 1] = self.order[k], self.order[k + 1]
+            weights[mid, 0], weights[mid, 1] = 1.0 - t, t
+            inside |= mid
+        elif self.tri is not None:
+            s = self.tri.find_simplex(w)
+            hit = finite & (s >= 0)
+            Tm = self.tri.transform[s[hit]]
+            b = np.einsum("nij,nj->ni", Tm[:, :d], w[hit] - Tm[:, d])
+            corners[hit] = self.tri.simplices[s[hit]]
+            weights[hit] = np.clip(np.column_stack([b, 1.0 - b.sum(axis=1)]), 0.0, 1.0)
+            weights[hit] /= weights[hit].sum(axis=1, keepdims=True)
+            inside |= hit
+        return corners, weights, inside
+
+
+def _explore(chain, zs, whiten, radius, max_points, bar):
+    """The reachable-set mesh: its points (G, d), their images (ramps, ramps, G, d),
+    and whether every image is within ``radius`` of a point (not stopped at
+    ``max_points``)."""
+    from scipy.spatial import cKDTree
+
+    points = [np.asarray(zs, float)]
+    images = []
+    new = np.asarray(zs, float)[None]
+    complete = True
+    while len(new):
+        img = chain.images(new)
+        images.append(img)
+        bar.update(len(new))
+        cand = img.transpose(2, 0, 1, 3).reshape(-1, zs.size)
+        cand = cand[np.all(np.isfinite(cand), axis=1)]
+        if not len(cand):
+            break
+        wc = whiten(cand)
+        dist, _ = cKDTree(whiten(np.array(points))).query(wc)
+        cand, wc = cand[dist > radius], wc[dist > radius]
+        # Greedy thinning, nearest the gait first: keep a candidate, drop every other
+        # within ``radius`` of it.
+        ctree = cKDTree(wc)
+        dropped = np.zeros(len(cand), bool)
+        kept = []
+        for k in np.argsort(np.linalg.norm(wc, axis=1), kind="stable"):
+            if dropped[k]:
+                continue
+            if len(points) + len(kept) >= max_points:
+                complete = False
+                break
+            kept.append(k)
+            dropped[ctree.query_ball_point(wc[k], radius)] = True
+        new = cand[kept]
+        points.extend(new)
+    return np.array(points), np.concatenate(images, axis=2), complete
+
+
+def _stationary_cov(model, cycle, terrain, zs, tol):
+    """Linear stationary covariance of the section coordinates under the terrain."""
+    nominal = model.hybrid.section
+    gs = gait_sensitivity(model, cycle, tol=tol)
+    x0 = np.asarray(cycle.state, float)
+    Rz = np.array([nominal.reduce(x0 + e) - zs for e in np.eye(x0.size)]).T  # reduce is linear
+    return Rz @ gs.gramian() @ Rz.T * terrain.std ** 2
+
+
+def _whitener(P, zs):
+    """``w = W (z - z*)`` with ``W' W = P^-1``; eigenvalues floored at 1e-4 of the
+    largest (a direction the linear analysis calls deterministic gets 1 % of the
+    largest standard deviation) so that the metric stays finite."""
+    lam, V = np.linalg.eigh(0.5 * (P + P.T))
+    top = max(float(lam.max()), 1e-300)
+    W = (V / np.sqrt(np.maximum(lam, 1e-4 * top))).T
+    return lambda Z: (np.asarray(Z, float) - zs) @ W.T
+
+
+def markov_mfpt(model, cycle, *, terrain, mesh="reachable", span=None, span_factor=10.0, radius=None,
+                max_points=100_000, tol=None, backend="scipy", workers=2, progress=False) -> MarkovMFPT:
     """Mean first-passage time of ``cycle`` on ``terrain`` from the Markov chain on a
     mesh of the Poincaré section (module docstring).
 
@@ -196,18 +397,32 @@ def markov_mfpt(model, cycle, *, terrain, mesh=21, span=None, span_factor=10.0, 
         A converged period-one gait of ``model`` (the mesh is centred on it).
     terrain : DiscreteSlopes
         The ramps and their probabilities (``DiscreteSlopes.gaussian(sigma, n)``).
-    mesh : int or sequence of int
-        Mesh points per section coordinate (>= 2 each).
+    mesh : "reachable", int, or sequence of int
+        ``"reachable"`` (default): the mesh that follows the reachable set (module
+        docstring).  An integer or one per section coordinate (>= 2 each): a
+        rectangular mesh of that many points per coordinate, which converges on 1-D
+        sections but not, at affordable sizes, on the compass gait's 3-D one.
     span : sequence of float, optional
-        Half-width of the mesh in each section coordinate (model units).  Default:
-        ``span_factor`` times the linear stationary standard deviation of that
+        Rectangular mesh: half-width in each section coordinate (model units).
+        Default: ``span_factor`` times the linear stationary standard deviation of that
         coordinate under the terrain's spread (:func:`gait_sensitivity`).
+    radius : float, optional
+        Reachable-set mesh: spacing in linear stationary standard deviations (> 0);
+        halving it multiplies the points by about ``2^d``.  Default: 0.2 on sections
+        of two or more coordinates (the compass gait's 3-D section is within 3 %
+        there: 10 000 points, 14 s on the fast backend), 0.005 on a 1-D section
+        (about 900 points on the rimless wheel, within 0.2 %).  Halve it until the
+        MFPT stops changing.
+    max_points : int
+        Reachable-set mesh: at most this many points (``complete`` is False when it
+        stops there).
     backend : {"scipy", "fast"}
         ``"fast"`` runs each ramp's maps as one compiled batch.  The chain costs
-        ``ramps^2 * prod(mesh)`` maps: 7 ramps on a 21^3 mesh are 450 000 maps, about
+        ``ramps^2`` maps per mesh point: 7 ramps on a 21^3 mesh are 450 000 maps, about
         15 min on the scipy path and 15 s on the fast one.
     progress : bool
-        A progress bar over the ramps (tqdm, on stderr).
+        A progress bar over the ramps (rectangular mesh) or the mesh points mapped
+        (reachable set); tqdm, on stderr.
 
     Returns
     -------
@@ -216,9 +431,6 @@ def markov_mfpt(model, cycle, *, terrain, mesh=21, span=None, span_factor=10.0, 
         (from the gait, or from the quasi-stationary states).
     """
     from .._progress import progress_bar
-
-    from scipy import sparse
-    from scipy.sparse.linalg import eigs, spsolve
 
     _check_model(model)
     check_options(backend)
@@ -232,65 +444,101 @@ def markov_mfpt(model, cycle, *, terrain, mesh=21, span=None, span_factor=10.0, 
     _check_count("workers", workers)
     tol = DEFAULT_TOLERANCES if tol is None else tol
     dev = np.asarray(terrain.deviations)
-    prob = np.asarray(terrain.probabilities)
     R = dev.size
-    sections = [_section_at(model, v) for v in dev]
+    chain = _Chain(model, dev, np.asarray(terrain.probabilities), [_section_at(model, v) for v in dev],
+                   tol, backend, workers)
     nominal = model.hybrid.section
     names = tuple(nominal.names)
     zs = nominal.reduce(cycle.state)
     d = zs.size
-    n = (mesh,) * d if isinstance(mesh, (int, np.integer)) else tuple(mesh)
-    if len(n) != d or not all(isinstance(k, (int, np.integer)) and k >= 2 for k in n):
-        raise ValueError(f"mesh must be an integer >= 2 or {d} of them (one per section coordinate "
-                         f"{names}), got {mesh!r}")
-    if span is None:
-        gs = gait_sensitivity(model, cycle, tol=tol)
-        x0 = np.asarray(cycle.state, float)
-        Rz = np.array([nominal.reduce(x0 + e) - zs for e in np.eye(x0.size)]).T  # reduce is linear
-        sd = np.sqrt(np.maximum(np.diag(Rz @ gs.gramian() @ Rz.T), 0.0)) * terrain.std
-        span = np.maximum(span_factor * sd, 1e-6 * np.maximum(1.0, np.abs(zs)))
-    span = np.asarray(span, float).ravel()
-    if span.size != d or not np.all(np.isfinite(span) & (span > 0)):
-        raise ValueError(f"span must be {d} finite numbers > 0 (half-widths in {names}), got {span}")
-    grid = tuple(np.linspace(zs[k] - span[k], zs[k] + span[k], n[k]) for k in range(d))
-    G = int(np.prod(n))
-    Zg = np.array(np.meshgrid(*grid, indexing="ij")).reshape(d, G).T
-    rows, cols, vals = [], [], []
-    fail = np.zeros(R * G)
-    leave = np.zeros(R * G)
-    maps = failed_maps = 0
-    lifted = [np.array([sections[j].lift(z) for z in Zg]) for j in range(R)]
-    bar = progress_bar(total=R, desc="Markov chain: ramps", unit="ramp", enabled=progress)
-    for i in range(R):
-        starts = np.concatenate([np.array([model.on_ramp(x, dev[i] - dev[j]) for x in lifted[j]])
-                                 for j in range(R)])
-        post, nf = _steps(model, dev[i], starts, tol, backend, workers)
-        maps += len(starts)
-        failed_maps += nf
+    reachable = isinstance(mesh, str)
+    if reachable:
+        if mesh != "reachable":
+            raise ValueError(f"mesh must be an integer >= 2, {d} of them, or 'reachable', got {mesh!r}")
+        if span is not None:
+            raise ValueError("span sets a rectangular mesh's half-widths; mesh='reachable' takes radius")
+        if radius is None:
+            radius = 0.005 if d == 1 else 0.2
+        if not (isinstance(radius, (int, float, np.integer, np.floating)) and math.isfinite(radius)
+                and radius > 0):
+            raise ValueError(f"radius must be a finite number > 0 (standard deviations), got {radius!r}")
+        _check_count("max_points", max_points)
+        whiten = _whitener(_stationary_cov(model, cycle, terrain, zs, tol), zs)
+        bar = progress_bar(total=None, desc="Markov chain: reachable points", unit="point",
+                           enabled=progress)
+        points, images, complete = _explore(chain, zs, whiten, float(radius), int(max_points), bar)
+        bar.close()
+        locator, grid, shape = _Scattered(points, whiten, float(radius)), (), (len(points),)
+    else:
+        n = (mesh,) * d if isinstance(mesh, (int, np.integer)) else tuple(mesh)
+        if len(n) != d or not all(isinstance(k, (int, np.integer)) and k >= 2 for k in n):
+            raise ValueError(f"mesh must be an integer >= 2 or {d} of them (one per section coordinate "
+                             f"{names}), or 'reachable', got {mesh!r}")
+        if span is None:
+            sd = np.sqrt(np.maximum(np.diag(_stationary_cov(model, cycle, terrain, zs, tol)), 0.0))
+            span = np.maximum(span_factor * sd, 1e-6 * np.maximum(1.0, np.abs(zs)))
+        span = np.asarray(span, float).ravel()
+        if span.size != d or not np.all(np.isfinite(span) & (span > 0)):
+            raise ValueError(f"span must be {d} finite numbers > 0 (half-widths in {names}), got {span}")
+        grid = tuple(np.linspace(zs[k] - span[k], zs[k] + span[k], n[k]) for k in range(d))
+        locator, shape, complete = _Grid(grid), n, True
+        points = locator.points
+        bar = progress_bar(total=1, desc="Markov chain: mesh", unit="mesh", enabled=progress)
+        images = chain.images(points)
         bar.update()
-        ok = np.all(np.isfinite(post), axis=1)
-        Z = np.full((len(post), d), np.nan)
-        Z[ok] = np.array([sections[i].reduce(x) for x in post[ok]]).reshape(-1, d)
-        corners, weights, inside = _locate(grid, Z)
-        src = np.arange(R * G)
-        fail += prob[i] * ~ok
-        leave += prob[i] * (ok & ~inside)
+        bar.close()
+    T, fail, leave = _transitions(chain, locator, images)
+    m, lam, q = _solve(T, fail + leave)
+    first = _from_gait(chain, locator, cycle, m, len(points))
+    shape = (R,) + tuple(shape)
+    # An eigenvalue within rounding of 1 is a state set that (numerically) never fails.
+    meta = 1.0 / (1.0 - lam) if lam < 1.0 - 1e-12 else math.inf
+    return MarkovMFPT(float(first), float(meta), lam, terrain, grid, names, m.reshape(shape),
+                      fail.reshape(shape), leave.reshape(shape), q.reshape(shape), chain.maps,
+                      chain.failed_maps, model, points, "reachable" if reachable else "grid",
+                      float(radius) if reachable else math.nan, complete)
+
+
+def _transitions(chain, locator, images):
+    """The transition matrix between (last ramp, mesh point) states, and the
+    probabilities that a state's next step fails or leaves the mesh."""
+    from scipy import sparse
+
+    R, G, d = chain.ramps, images.shape[2], images.shape[3]
+    rows, cols, vals = [], [], []
+    fail, leave = np.zeros(R * G), np.zeros(R * G)
+    src = np.arange(R * G)  # state j * G + p
+    for i in range(R):
+        Z = images[i].reshape(R * G, d)
+        ok = np.all(np.isfinite(Z), axis=1)
+        corners, weights, inside = locator.locate(Z)
+        fail += chain.prob[i] * ~ok
+        leave += chain.prob[i] * (ok & ~inside)
         good = ok & inside
-        rows.append(np.repeat(src[good], corners.shape[1]))
-        cols.append((i * G + corners[good]).ravel())
-        vals.append((prob[i] * weights[good]).ravel())
-    bar.close()
+        keep = weights[good] > 0
+        rows.append(np.repeat(src[good], corners.shape[1])[keep.ravel()])
+        cols.append((i * G + corners[good])[keep])
+        vals.append((chain.prob[i] * weights[good])[keep])
     N = R * G
     T = sparse.csr_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
                           shape=(N, N))
+    return T, fail, leave
+
+
+def _solve(T, exits):
+    """Expected steps to failure from every state, the largest eigenvalue and the
+    quasi-stationary distribution."""
+    from scipy import sparse
+    from scipy.sparse.linalg import eigs
+
+    N = T.shape[0]
     # States that can never fail (a closed set without exits) walk forever: m = inf
     # there, and (I - T) is singular on them, so the solve runs on the others only.
-    can = _can_fail(T, fail + leave)
+    can = _can_fail(T, exits)
     m = np.full(N, np.inf)
     sub_T = T[can][:, can]
     if can.any():
-        m[can] = spsolve((sparse.identity(int(can.sum()), format="csc") - sub_T).tocsc(),
-                         np.ones(int(can.sum())))
+        m[can] = _expected_steps((sparse.identity(int(can.sum()), format="csc") - sub_T).tocsc())
     lam, q = 1.0, np.zeros(N)
     if can.all():
         if N <= 400:
@@ -301,21 +549,36 @@ def markov_mfpt(model, cycle, *, terrain, mesh=21, span=None, span_factor=10.0, 
             w, V = eigs(T.T, k=1, which="LR")
             lam, q = float(w[0].real), np.abs(V[:, 0].real)
         q = q / q.sum()
-    # From the gait: its first step on each ramp, then the chain.
-    starts = [model.on_ramp(cycle.state, v) for v in dev]
+    return m, lam, q
+
+
+def _expected_steps(A):
+    """Solve ``A m = 1`` for ``A = I - T`` (an M-matrix): BiCGSTAB, which needs no
+    factorization (the Delaunay coupling of a reachable-set mesh fills a sparse LU in:
+    7 s against 0.02 s on 22 000 states), with its residual checked, and a sparse LU
+    where it does not converge to 1e-12."""
+    from scipy.sparse.linalg import bicgstab, spsolve
+
+    b = np.ones(A.shape[0])
+    x, info = bicgstab(A, b, rtol=1e-12, atol=0.0, maxiter=20 * A.shape[0])
+    if info == 0 and np.all(np.isfinite(x)) and np.linalg.norm(A @ x - b) <= 1e-11 * np.linalg.norm(b):
+        return x
+    return spsolve(A, b)
+
+
+def _from_gait(chain, locator, cycle, m, G):
+    """Expected steps to failure from the gait landed on the nominal slope: its first
+    step on each ramp, then the chain."""
     first = 1.0
-    for i in range(R):
-        (post,), nf = _steps(model, dev[i], np.array([starts[i]]), tol, backend, workers)
-        maps += 1
-        failed_maps += nf
+    for i in range(chain.ramps):
+        start = chain.model.on_ramp(cycle.state, chain.dev[i])
+        (post,), nf = _steps(chain.model, chain.dev[i], np.array([start]), chain.tol, chain.backend,
+                             chain.workers)
+        chain.maps += 1
+        chain.failed_maps += nf
         if np.all(np.isfinite(post)):
-            corners, weights, inside = _locate(grid, sections[i].reduce(post).reshape(1, d))
+            corners, weights, inside = locator.locate(chain.sections[i].reduce(post).reshape(1, -1))
             if inside[0]:
                 w_i = weights[0][weights[0] > 0]
-                first += prob[i] * float(w_i @ m[i * G + corners[0][weights[0] > 0]])
-    shape = (R,) + n
-    # An eigenvalue within rounding of 1 is a state set that (numerically) never fails.
-    meta = 1.0 / (1.0 - lam) if lam < 1.0 - 1e-12 else math.inf
-    return MarkovMFPT(float(first), float(meta), lam, terrain, grid, names, m.reshape(shape),
-                      fail.reshape(shape), leave.reshape(shape), q.reshape(shape), maps,
-                      failed_maps, model)
+                first += chain.prob[i] * float(w_i @ m[i * G + corners[0][weights[0] > 0]])
+    return first
