@@ -164,7 +164,10 @@ fig.savefig(OUT / "tutorial_kneed.png", dpi=90)
 # before each falls; `gait_sensitivity` linearizes the step-to-step map in the
 # ramp's slope (the gait sensitivity norm of Hobbelen and Wisse 2007).  The
 # simplest walker at this slope is fragile: a spread of a fifth of the slope
-# brings it down in a few steps (see the [terrain page](../terrain.md)).
+# brings it down in a few steps (see the [terrain page](../terrain.md)).  For
+# falls too rare to count, `markov_mfpt` computes the mean first-passage time from
+# the Markov chain of Byl and Tedrake on the reachable states
+# (`examples/terrain_markov_chain.py` takes the compass gait to 1e5 steps).
 
 # %%
 from hybridgait.analysis import first_passage, gait_sensitivity  # noqa: E402

@@ -239,6 +239,12 @@ def test_reachable_mesh_converges_where_the_grid_does_not(compass, compass_cycle
     assert compass_chain.mfpt < fine.mfpt < hi
     assert fine.mfpt > 0.8 * lo
     assert 500 < len(fine.points) < 1200 and fine.complete
+    # All of an image's probability to its nearest point: on this mesh already within
+    # Monte Carlo's 99 % interval (it is not monotone in the radius, docs/terrain.md).
+    near = markov_mfpt(compass, compass_cycle, terrain=COMPASS_TERRAIN, radius=0.5,
+                       interpolation="nearest", backend=_backend())
+    np.testing.assert_array_equal(near.points, fine.points)  # the same mesh
+    assert lo < near.mfpt < hi and near.interpolation == "nearest" and "nearest" in repr(near)
 
 
 @pytest.mark.slow
@@ -285,6 +291,33 @@ def test_reachable_mesh_rejects_bad_input(wheel):
         markov_mfpt(m, cycle, terrain=TERRAIN, mesh="adaptive")
     with pytest.raises(ValueError, match="max_points"):
         markov_mfpt(m, cycle, terrain=TERRAIN, mesh="reachable", max_points=0)
+    with pytest.raises(ValueError, match="interpolation must be"):
+        markov_mfpt(m, cycle, terrain=TERRAIN, interpolation="linear")
+
+
+def test_nearest_point_weights_are_one_hot_on_both_meshes(wheel):
+    from hybridgait.analysis.markov import _Grid, _Scattered
+
+    grid = (np.linspace(0.0, 1.0, 5), np.linspace(-1.0, 1.0, 3))
+    Z = np.array([[0.3, 0.4], [0.6, -0.9], [0.99, 0.0]])
+    corners, weights, inside = _Grid(grid, "nearest").locate(Z)
+    assert inside.all() and np.all(weights.sum(axis=1) == 1.0) and np.all(weights.max(axis=1) == 1.0)
+    pts = _Grid(grid).points
+    for z, c, w in zip(Z, corners, weights):
+        np.testing.assert_array_equal(pts[c[w == 1.0][0]],
+                                      pts[np.argmin(np.linalg.norm((pts - z) / [0.25, 1.0], axis=1))])
+    rng = np.random.default_rng(2)
+    P = rng.normal(size=(60, 2))
+    sc = _Scattered(P, lambda X: np.asarray(X, float), 0.5, "nearest")
+    Q = rng.normal(size=(40, 2))
+    corners, weights, _ = sc.locate(Q)
+    np.testing.assert_array_equal(corners[:, 0], np.argmin(np.linalg.norm(P[None] - Q[:, None], axis=2), axis=1))
+    assert np.all(weights[:, 0] == 1.0) and np.all(weights[:, 1:] == 0.0)
+    # Barycentric weights reproduce the point they interpolate.
+    corners, weights, inside = _Scattered(P, lambda X: np.asarray(X, float), 0.5).locate(Q)
+    hull = inside & (weights[:, 1:] > 0).any(axis=1)
+    np.testing.assert_allclose(np.einsum("nk,nkd->nd", weights[hull], P[corners[hull]]), Q[hull],
+                               atol=1e-12)
 
 
 def test_reachable_chain_round_trips_on_disk(wheel, tmp_path):

@@ -105,6 +105,7 @@ class MarkovMFPT:
     complete : bool
         False when a reachable-set mesh stopped at ``max_points`` before covering
         every image: the images it does not cover count as leaving the mesh.
+    interpolation : {"barycentric", "nearest"}
     """
 
     mfpt: float
@@ -124,6 +125,7 @@ class MarkovMFPT:
     mesh_kind: str = "grid"
     radius: float = math.nan
     complete: bool = True
+    interpolation: str = "barycentric"
 
     @property
     def mesh_size(self) -> int:
@@ -134,6 +136,8 @@ class MarkovMFPT:
         if self.mesh_kind == "grid":
             return sep.join(f"{g.size} {n}" for g, n in zip(self.grid, self.section_names))
         text = f"{self.mesh_size} reachable points, radius {self.radius:g} sd"
+        if self.interpolation == "nearest":
+            text += ", nearest point"
         return text if self.complete else text + " (incomplete: max_points)"
 
     @property
@@ -153,7 +157,7 @@ class MarkovMFPT:
                 ("metastable MFPT", self.metastable_mfpt, "steps"),
                 ("eigenvalue", self.eigenvalue, ""), ("ramps", str(len(self.terrain.deviations)), ""),
                 ("terrain std", self.terrain.std, "rad"),
-                ("mesh", self._mesh_text(" x "), ""),
+                ("mesh", self._mesh_text(" x "), ""), ("interpolation", self.interpolation, ""),
                 ("leave_share", self.leave_share, ""), ("maps", str(self.maps), ""),
                 ("failed_maps", str(self.failed_maps), "")]
         name = type(self.model).__name__ if self.model is not None else "walker"
@@ -163,6 +167,8 @@ class MarkovMFPT:
     def __repr__(self):
         mesh = ("x".join(str(g.size) for g in self.grid) if self.mesh_kind == "grid"
                 else f"{self.mesh_size} reachable (radius {self.radius:g}{'' if self.complete else ', incomplete'})")
+        if self.interpolation == "nearest":
+            mesh += ", nearest"
         return (f"MarkovMFPT(mfpt={self.mfpt:.6g} steps, metastable_mfpt={self.metastable_mfpt:.6g} steps, "
                 f"ramps={len(self.terrain.deviations)}, mesh={mesh} on {self.section_names}, "
                 f"leave_share={self.leave_share:.3g}, maps={self.maps})")
@@ -246,10 +252,11 @@ def _can_fail(T, exits):
 
 
 class _Grid:
-    """A rectangular mesh with multilinear interpolation."""
+    """A rectangular mesh with multilinear interpolation (or the nearest grid point)."""
 
-    def __init__(self, grid):
+    def __init__(self, grid, interpolation="barycentric"):
         self.grid = grid
+        self.nearest = interpolation == "nearest"
         self.points = np.array(np.meshgrid(*grid, indexing="ij")).reshape(len(grid), -1).T
 
     def locate(self, Z):
@@ -266,6 +273,8 @@ class _Grid:
             i = np.clip(np.searchsorted(g, zk, side="right") - 1, 0, g.size - 2)
             lo[:, k] = i
             t[:, k] = np.clip((zk - g[i]) / (g[i + 1] - g[i]), 0.0, 1.0)
+        if self.nearest:  # all the weight on the nearer end of each coordinate's cell
+            t = (t >= 0.5).astype(float)
         corners, weights = [], []
         for bits in product((0, 1), repeat=d):
             b = np.array(bits)
@@ -276,14 +285,15 @@ class _Grid:
 
 class _Scattered:
     """Scattered mesh points in whitened coordinates ``w = W (z - z*)``: barycentric
-    weights on the Delaunay simplex around a point (linear between neighbours in 1-D),
-    the nearest point outside the hull, "inside" when within the hull or within
-    ``radius`` of the nearest point."""
+    weights on the Delaunay simplex around a point (linear between neighbours in 1-D)
+    or the nearest point (``interpolation="nearest"``), the nearest point outside the
+    hull, "inside" when within the hull or within ``radius`` of the nearest point."""
 
-    def __init__(self, points, whiten, radius):
+    def __init__(self, points, whiten, radius, interpolation="barycentric"):
         from scipy.spatial import cKDTree
 
         self.points, self.whiten, self.radius = points, whiten, radius
+        self.nearest = interpolation == "nearest"
         self.w = whiten(points)
         self.tree = cKDTree(self.w)
         self.tri = None
@@ -306,7 +316,12 @@ class _Scattered:
         dist, near = self.tree.query(w)
         corners[:, 0], weights[:, 0] = near, 1.0
         inside = finite & (dist <= self.radius * (1 + 1e-9))
-        if d == 1 and len(self.points) > 1:
+        if self.nearest:  # inside the hull or near a point: all to the nearest point
+            if self.tri is not None:
+                inside |= finite & (self.tri.find_simplex(w) >= 0)
+            elif d == 1 and len(self.points) > 1:
+                inside |= finite & (w[:, 0] >= self.w[:, 0].min()) & (w[:, 0] <= self.w[:, 0].max())
+        elif d == 1 and len(self.points) > 1:
             ws = self.w[self.order, 0]
             k = np.searchsorted(ws, w[:, 0], side="right") - 1
             mid = finite & (k >= 0) & (k < ws.size - 1)
@@ -386,7 +401,7 @@ def _whitener(P, zs):
 
 
 def markov_mfpt(model, cycle, *, terrain, mesh="reachable", span=None, span_factor=10.0, radius=None,
-                max_points=100_000, tol=None, backend="scipy", workers=2, progress=False) -> MarkovMFPT:
+                max_points=100_000, interpolation="barycentric", tol=None, backend="scipy", workers=2, progress=False) -> MarkovMFPT:
     """Mean first-passage time of ``cycle`` on ``terrain`` from the Markov chain on a
     mesh of the Poincaré section (module docstring).
 
@@ -416,6 +431,14 @@ def markov_mfpt(model, cycle, *, terrain, mesh="reachable", span=None, span_fact
     max_points : int
         Reachable-set mesh: at most this many points (``complete`` is False when it
         stops there).
+    interpolation : {"barycentric", "nearest"}
+        How an image's probability goes to the mesh: interpolation weights
+        (multilinear on a grid, barycentric on the reachable set; linear in 1-D), or
+        all of it to the nearest mesh point (per coordinate on a grid, in the whitened
+        metric on the reachable set).  Interpolation smears the boundary of the
+        states that fall and has underestimated the MFPT in every case measured, by
+        less as the mesh is refined; "nearest" has been closer at equal cost but
+        not monotone in the mesh (``docs/terrain.md``).
     backend : {"scipy", "fast"}
         ``"fast"`` runs each ramp's maps as one compiled batch.  The chain costs
         ``ramps^2`` maps per mesh point: 7 ramps on a 21^3 mesh are 450 000 maps, about
@@ -442,6 +465,8 @@ def markov_mfpt(model, cycle, *, terrain, mesh="reachable", span=None, span_fact
     if not abs(model.gamma) + max(map(abs, terrain.deviations)) < math.pi / 2:
         raise ValueError("terrain: every ramp must have a slope in (-pi/2, pi/2) rad")
     _check_count("workers", workers)
+    if interpolation not in ("barycentric", "nearest"):
+        raise ValueError(f"interpolation must be 'barycentric' or 'nearest', got {interpolation!r}")
     tol = DEFAULT_TOLERANCES if tol is None else tol
     dev = np.asarray(terrain.deviations)
     R = dev.size
@@ -468,7 +493,8 @@ def markov_mfpt(model, cycle, *, terrain, mesh="reachable", span=None, span_fact
                            enabled=progress)
         points, images, complete = _explore(chain, zs, whiten, float(radius), int(max_points), bar)
         bar.close()
-        locator, grid, shape = _Scattered(points, whiten, float(radius)), (), (len(points),)
+        locator, grid, shape = (_Scattered(points, whiten, float(radius), interpolation), (),
+                                (len(points),))
     else:
         n = (mesh,) * d if isinstance(mesh, (int, np.integer)) else tuple(mesh)
         if len(n) != d or not all(isinstance(k, (int, np.integer)) and k >= 2 for k in n):
@@ -481,7 +507,7 @@ def markov_mfpt(model, cycle, *, terrain, mesh="reachable", span=None, span_fact
         if span.size != d or not np.all(np.isfinite(span) & (span > 0)):
             raise ValueError(f"span must be {d} finite numbers > 0 (half-widths in {names}), got {span}")
         grid = tuple(np.linspace(zs[k] - span[k], zs[k] + span[k], n[k]) for k in range(d))
-        locator, shape, complete = _Grid(grid), n, True
+        locator, shape, complete = _Grid(grid, interpolation), n, True
         points = locator.points
         bar = progress_bar(total=1, desc="Markov chain: mesh", unit="mesh", enabled=progress)
         images = chain.images(points)
@@ -496,7 +522,7 @@ def markov_mfpt(model, cycle, *, terrain, mesh="reachable", span=None, span_fact
     return MarkovMFPT(float(first), float(meta), lam, terrain, grid, names, m.reshape(shape),
                       fail.reshape(shape), leave.reshape(shape), q.reshape(shape), chain.maps,
                       chain.failed_maps, model, points, "reachable" if reachable else "grid",
-                      float(radius) if reachable else math.nan, complete)
+                      float(radius) if reachable else math.nan, complete, interpolation)
 
 
 def _transitions(chain, locator, images):
@@ -555,14 +581,24 @@ def _solve(T, exits):
 def _expected_steps(A):
     """Solve ``A m = 1`` for ``A = I - T`` (an M-matrix): BiCGSTAB, which needs no
     factorization (the Delaunay coupling of a reachable-set mesh fills a sparse LU in:
-    7 s against 0.02 s on 22 000 states), with its residual checked, and a sparse LU
-    where it does not converge to 1e-12."""
+    7 s against 0.02 s on 22 000 states), refined on its true residual until its
+    backward error (``|r|_inf / (|A|_inf |m|_inf + 1)``) is below 1e-12, and a sparse
+    LU where it is not."""
     from scipy.sparse.linalg import bicgstab, spsolve
 
     b = np.ones(A.shape[0])
-    x, info = bicgstab(A, b, rtol=1e-12, atol=0.0, maxiter=20 * A.shape[0])
-    if info == 0 and np.all(np.isfinite(x)) and np.linalg.norm(A @ x - b) <= 1e-11 * np.linalg.norm(b):
-        return x
+    norm_A = float(abs(A).sum(axis=1).max())
+    x = np.zeros_like(b)
+    res = b
+    for _ in range(3):  # BiCGSTAB, then iterative refinement on the true residual
+        dx, info = bicgstab(A, res, rtol=1e-12, atol=0.0, maxiter=20 * A.shape[0])
+        if info != 0 or not np.all(np.isfinite(dx)):
+            break
+        x = x + dx
+        res = b - A @ x
+        # Backward error: the residual against what rounding allows at this |x|.
+        if np.abs(res).max() <= 1e-12 * (norm_A * np.abs(x).max() + 1.0):
+            return x
     return spsolve(A, b)
 
 
