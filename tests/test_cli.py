@@ -220,6 +220,27 @@ def test_terrain_matches_the_api_and_saves(tmp_path):
     assert rc == 2 and "sigma must be" in err
 
 
+def test_terrain_chain_matches_the_api(tmp_path):
+    from hybridgait.analysis import DiscreteSlopes, markov_mfpt
+
+    rc, out, err = run("terrain", "rimless", "--sigma", "0.012", "--walkers", "4", "--max-steps", "50",
+                       "--chain", "5", "--radius", "0.05", "--interpolation", "nearest",
+                       "--no-progress", "--save", tmp_path / "t.npz", "--json")
+    assert rc == 0, err
+    doc = json.loads(out)["markov_chain"]
+    model = hg.RimlessWheel()
+    ref = markov_mfpt(model, hg.find_limit_cycle(model), terrain=DiscreteSlopes.gaussian(0.012, 5),
+                      radius=0.05, interpolation="nearest")
+    assert doc["mfpt"] == pytest.approx(ref.mfpt, rel=1e-9)
+    assert (doc["mesh_points"], doc["ramps"], doc["interpolation"]) == (ref.mesh_size, 5, "nearest")
+    assert hg.load(tmp_path / "t.npz")["markov_chain"].mfpt == pytest.approx(ref.mfpt, rel=1e-9)
+    rc, out, err = run("terrain", "rimless", "--sigma", "0.012", "--chain", "0")
+    assert rc == 2 and "--chain must be" in err
+    rc, out, err = run("terrain", "rimless", "--sigma", "0.012", "--walkers", "2", "--chain", "3",
+                       "--radius", "-1", "--no-progress")
+    assert rc == 2 and "radius must be" in err
+
+
 def test_outputs_into_a_missing_directory_are_refused_before_computing(tmp_path):
     rc, out, err = run("cycle", "compass", "--save", tmp_path / "no_such_dir" / "c.json")
     assert rc == 2 and "does not exist" in err and out == ""

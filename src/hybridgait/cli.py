@@ -8,6 +8,7 @@
     hybridgait continue kneed --param gamma --to 0.12 --plot diagram.png
     hybridgait sweep simplest --grid gamma=0.004:0.015:12 --out table.json
     hybridgait terrain compass --sigma 0.003 --backend fast   # falls on random slopes
+    hybridgait terrain compass --sigma 0.0045 --chain 7 --backend fast   # and the Markov chain
     hybridgait show cycle.json                         # a saved result
 
 Every model parameter is an option (``--gamma 0.05``, ``--mH 12``).  ``--json``
@@ -484,10 +485,25 @@ def cmd_terrain(args, extra):
     if cycle.stable:
         gs = gait_sensitivity(model, cycle, tol=tol, backend=args.backend)
         gsn = gs.norm()
+    if args.chain is not None and args.chain < 1:
+        raise CliError(f"--chain must be a number of ramps >= 1, got {args.chain}")
+    if args.radius is not None and not (math.isfinite(args.radius) and args.radius > 0):
+        raise CliError(f"--radius must be a number > 0 (standard deviations), got {args.radius}")
+    if args.chain is not None and not cycle.stable:
+        raise CliError("--chain needs a stable gait (its mesh is whitened by the gait's linearization)")
     fp = first_passage(model, cycle, sigma=args.sigma, walkers=args.walkers, max_steps=args.max_steps,
                        seed=args.seed, backend=args.backend, tol=tol)
+    chain = None
+    if args.chain is not None:
+        from .analysis.markov import markov_mfpt
+        from .analysis.terrain import DiscreteSlopes
+
+        chain = markov_mfpt(model, cycle, terrain=DiscreteSlopes.gaussian(args.sigma, args.chain),
+                            radius=args.radius, interpolation=args.interpolation, tol=tol,
+                            backend=args.backend, progress=not args.no_progress)
     if args.save:
-        hg.save({"cycle": cycle, "gait_sensitivity": gs, "first_passage": fp}, args.save)
+        hg.save({"cycle": cycle, "gait_sensitivity": gs, "first_passage": fp, "markov_chain": chain},
+                args.save)
     lo, hi = fp.mfpt_interval()
     payload = {"model": _model_json(args.model, model), "cycle": _cycle_json(cycle),
                "gait_sensitivity_norm": _num(gsn) if gsn is not None else None,
@@ -496,8 +512,16 @@ def cmd_terrain(args, extra):
                                  "mfpt": _num(fp.mfpt), "interval_95": [_num(lo), _num(hi)],
                                  "no_failure": fp.failures == 0,  # then mfpt and the upper end are inf (null)
                                  "interrupted": fp.interrupted}}
+    if chain is not None:
+        payload["markov_chain"] = {"ramps": args.chain, "mfpt": _num(chain.mfpt),
+                                   "metastable_mfpt": _num(chain.metastable_mfpt),
+                                   "mesh_points": chain.mesh_size, "radius": chain.radius,
+                                   "interpolation": chain.interpolation, "complete": chain.complete,
+                                   "leave_share": chain.leave_share, "maps": chain.maps,
+                                   "solve_error": chain.solve_error}
     gsn_text = f"{gsn:.6g} per rad" if gsn is not None else "none (the gait is unstable)"
     _emit(args, payload, f"{cycle!r}\ngait sensitivity norm (step time, step length): {gsn_text}\n{fp!r}"
+          + (f"\n{chain!r}" if chain is not None else "")
           + (f"\nwrote {args.save}" if args.save else ""))
     return 0
 
@@ -601,8 +625,17 @@ def _parser():
     sp.add_argument("--max-steps", type=int, default=1000, dest="max_steps",
                     help="steps after which a walk counts as surviving (default 1000)")
     sp.add_argument("--seed", type=int, default=0, help="walk i draws from the stream (seed, i) (default 0)")
-    sp.add_argument("--save", help="write the cycle, gait sensitivity and first passage, a dict "
-                                   "(.json, .npz or .h5)")
+    sp.add_argument("--chain", type=int, metavar="RAMPS",
+                    help="also the Markov-chain MFPT of Byl and Tedrake on RAMPS equal-probability "
+                         "ramps of the same spread (reachable-set mesh)")
+    sp.add_argument("--radius", type=float, default=None,
+                    help="--chain mesh spacing in linear stationary standard deviations "
+                         "(default 0.2, 0.005 on a 1-D section)")
+    sp.add_argument("--interpolation", choices=("barycentric", "nearest"), default="barycentric",
+                    help="--chain transition weights (default barycentric)")
+    sp.add_argument("--no-progress", action="store_true", dest="no_progress")
+    sp.add_argument("--save", help="write the cycle, gait sensitivity, first passage and chain, "
+                                   "a dict (.json, .npz or .h5)")
     sp.set_defaults(func=cmd_terrain)
 
     sp = sub.add_parser("show", help="print a saved result")

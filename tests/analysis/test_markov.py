@@ -227,10 +227,11 @@ def test_reachable_mesh_is_spaced_and_covers_every_image(compass, compass_cycle,
     assert "reachable" in repr(r) and "reachable points" in r._repr_html_()
 
 
-def test_reachable_mesh_converges_where_the_grid_does_not(compass, compass_cycle, compass_chain):
-    # The compass gait's 3-D section (docs/terrain.md): a 25^3 grid gives 24 steps
-    # against about 52 by Monte Carlo.  The reachable-set mesh is within 20 % at 800
-    # points and keeps rising towards Monte Carlo as its radius shrinks.
+def test_reachable_mesh_rises_towards_monte_carlo(compass, compass_cycle, compass_chain):
+    # The compass gait's 3-D section (docs/terrain.md, where a 25^3 grid gives 24
+    # steps against about 51 by Monte Carlo): the reachable-set mesh is within 20 %
+    # of a 1000-walker Monte Carlo at 800 points and rises towards it as its radius
+    # shrinks from 1 to 0.5.
     fine = markov_mfpt(compass, compass_cycle, terrain=COMPASS_TERRAIN, mesh="reachable", radius=0.5,
                        backend=_backend())
     mc = first_passage(compass, compass_cycle, terrain=COMPASS_TERRAIN, walkers=1000,
@@ -274,11 +275,34 @@ def test_reachable_mesh_on_a_1d_section_matches_the_closed_form(wheel):
 
 
 def test_a_capped_reachable_mesh_says_so(compass, compass_cycle):
-    r = markov_mfpt(compass, compass_cycle, terrain=COMPASS_TERRAIN, mesh="reachable", radius=0.5,
-                    max_points=40, backend=_backend())
-    assert len(r.points) == 40 and not r.complete
-    assert r.leave_share > 0.0  # the images it does not cover count as leaving
-    assert "incomplete" in repr(r)
+    # Stopped at max_points, the mesh has gaps (inside its hull, too): exactly the
+    # images farther than ``radius`` from every point count as leaving it, recomputed
+    # here with the public terrain step.
+    from hybridgait.analysis import terrain_step
+
+    m = compass
+    r = markov_mfpt(m, compass_cycle, terrain=COMPASS_TERRAIN, radius=0.5, max_points=300,
+                    backend=_backend())
+    assert len(r.points) == 300 and not r.complete and "incomplete" in repr(r)
+    assert 0.0 < r.leave_share < 1.0
+    white = _whitened(m, compass_cycle, COMPASS_TERRAIN)
+    W = white(r.points)
+    dev, prob = np.asarray(COMPASS_TERRAIN.deviations), np.asarray(COMPASS_TERRAIN.probabilities)
+    sec = [m.with_params(gamma=m.gamma + v).hybrid.section for v in dev]
+    uncovered = 0
+    for p in np.random.default_rng(4).choice(300, size=25, replace=False):
+        j = 3
+        s = m.on_ramp(sec[j].lift(r.points[p]), -dev[j])
+        leave = 0.0
+        for i in range(7):
+            step = terrain_step(m, s, dev[i])
+            if step.success:
+                z = sec[i].reduce(m.on_ramp(step.state, dev[i]))
+                if np.min(np.linalg.norm(W - white(z), axis=1)) > 0.5 * (1 + 1e-9):
+                    leave += prob[i]
+                    uncovered += 1
+        assert r.leave_probability[j, p] == pytest.approx(leave, abs=1e-12)
+    assert uncovered > 0
 
 
 def test_reachable_mesh_rejects_bad_input(wheel):
@@ -293,6 +317,10 @@ def test_reachable_mesh_rejects_bad_input(wheel):
         markov_mfpt(m, cycle, terrain=TERRAIN, mesh="reachable", max_points=0)
     with pytest.raises(ValueError, match="interpolation must be"):
         markov_mfpt(m, cycle, terrain=TERRAIN, interpolation="linear")
+    with pytest.raises(ValueError, match="radius must be"):
+        markov_mfpt(m, cycle, terrain=TERRAIN, radius=True)
+    with pytest.raises(ValueError, match="different slopes"):
+        markov_mfpt(m, cycle, terrain=DiscreteSlopes((0.0,), (1.0,)))
 
 
 def test_nearest_point_weights_are_one_hot_on_both_meshes(wheel):
@@ -330,15 +358,48 @@ def test_reachable_chain_round_trips_on_disk(wheel, tmp_path):
     assert back.mesh_size == r.mesh_size == len(r.points)
 
 
-def test_expected_steps_solver_matches_a_direct_solve():
-    # The iterative solve of (I - T) m = 1 against LU, on a random substochastic chain.
+def _substochastic(n, keep, seed=0):
+    """A random sparse chain whose every row sums to ``keep``: from every state the
+    expected steps to failure are exactly ``1 / (1 - keep)``."""
     from scipy import sparse
-    from scipy.sparse.linalg import spsolve
+
+    rng = np.random.default_rng(seed)
+    T = sparse.random(n, n, density=0.005, random_state=rng, format="csr") + sparse.identity(n) * 0.01
+    return sparse.diags(keep / np.asarray(T.sum(axis=1)).ravel()) @ T
+
+
+@pytest.mark.parametrize("keep", [0.995, 1.0 - 1e-8])
+def test_expected_steps_solver_and_its_error_bound(monkeypatch, keep):
+    # The iterative solve alone (the LU fallback made to fail), on chains whose answer
+    # is known: m = 1 / (1 - keep) from every state, up to 1e8 steps.  Its bound
+    # |r|_inf holds state by state, and rounding keeps it near 1e-16 * m.
+    import scipy.sparse.linalg
+    from scipy import sparse
 
     from hybridgait.analysis.markov import _expected_steps
 
-    rng = np.random.default_rng(0)
-    T = sparse.random(1000, 1000, density=0.005, random_state=rng, format="csr")
-    T = sparse.diags(0.995 / np.maximum(np.asarray(T.sum(axis=1)).ravel(), 1e-300)) @ T
-    A = (sparse.identity(1000) - T).tocsc()
-    np.testing.assert_allclose(_expected_steps(A), spsolve(A, np.ones(1000)), rtol=1e-9)
+    def no_lu(*args, **kwargs):
+        raise AssertionError("the iterative solve should have been enough")
+
+    monkeypatch.setattr(scipy.sparse.linalg, "spsolve", no_lu)
+    A = (sparse.identity(1000) - _substochastic(1000, keep)).tocsc()
+    m, bound = _expected_steps(A)
+    exact = 1.0 / (1.0 - keep)
+    assert np.max(np.abs(m - exact) / exact) <= max(bound, 1e-12)
+    assert bound <= max(1e-10, 1e-14 * exact)
+
+
+def test_states_that_can_reach_a_never_failing_set_walk_forever():
+    # State 0 fails with probability 0.5, else enters state 1, which never fails:
+    # its expected time to failure is infinite, not 1.
+    from scipy import sparse
+
+    from hybridgait.analysis.markov import _solve
+
+    T = sparse.csr_matrix(np.array([[0.0, 0.5], [0.0, 1.0]]))
+    m, lam, q, bound = _solve(T, np.array([0.5, 0.0]))
+    assert np.all(np.isinf(m)) and lam == 1.0 and not q.any()
+    # Without the escape the same state takes exactly two steps on average.
+    T = sparse.csr_matrix(np.array([[0.5, 0.0], [0.0, 1.0]]))
+    m, *_ = _solve(T, np.array([0.5, 0.0]))
+    assert m[0] == pytest.approx(2.0, rel=1e-12) and np.isinf(m[1])

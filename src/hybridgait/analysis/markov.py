@@ -86,9 +86,11 @@ class MarkovMFPT:
     section_names : tuple of str
     expected_steps, fail_probability, leave_probability, quasi_stationary : ndarray
         Per chain state, shape ``(ramps, *mesh)`` on a rectangular mesh and
-        ``(ramps, len(points))`` on a reachable-set mesh: expected steps to failure;
-        the probability that the next step fails; that it leaves the mesh; the
-        quasi-stationary distribution (sums to 1).
+        ``(ramps, len(points))`` on a reachable-set mesh: expected steps to failure
+        (``inf`` from states that can reach a set of states that never fails); the
+        probability that the next step fails; that it leaves the mesh; the
+        quasi-stationary distribution (sums to 1; all zeros when some states never
+        fail, NaN if its eigenvalue did not converge).
     maps : int
         Step maps computed.
     failed_maps : int
@@ -106,6 +108,10 @@ class MarkovMFPT:
         False when a reachable-set mesh stopped at ``max_points`` before covering
         every image: the images it does not cover count as leaving the mesh.
     interpolation : {"barycentric", "nearest"}
+    solve_error : float
+        Bound on the relative error of every finite ``expected_steps`` from the linear
+        solve (the residual's largest entry; ``A^-1 >= 0``), the mesh's error apart.
+        Rounding limits it to about ``1e-16 * max(expected_steps)``.
     """
 
     mfpt: float
@@ -126,6 +132,7 @@ class MarkovMFPT:
     radius: float = math.nan
     complete: bool = True
     interpolation: str = "barycentric"
+    solve_error: float = 0.0
 
     @property
     def mesh_size(self) -> int:
@@ -143,7 +150,8 @@ class MarkovMFPT:
     @property
     def leave_share(self) -> float:
         """Share of the quasi-stationary failure rate that is the mesh being left
-        rather than a fall: mesh error, keep it small (enlarge ``span``)."""
+        rather than a fall: mesh error, keep it small (a rectangular mesh: enlarge
+        ``span``; a reachable-set mesh: raise ``max_points``)."""
         q = self.quasi_stationary
         if not q.any():  # no quasi-stationary distribution: nothing fails
             return 0.0
@@ -239,16 +247,8 @@ class _Chain:
 
 def _can_fail(T, exits):
     """States from which the failure state is reachable: those with an exit, and
-    (backwards through the nonzero pattern of ``T``) every state leading to one."""
-    reach = exits > 0
-    TT = T.T.tocsr()
-    frontier = np.nonzero(reach)[0]
-    while frontier.size:
-        pred = np.unique(TT[frontier].indices)
-        pred = pred[~reach[pred]]
-        reach[pred] = True
-        frontier = pred
-    return reach
+    every state leading to one."""
+    return _leads_to(T, exits > 0)
 
 
 class _Grid:
@@ -289,16 +289,19 @@ class _Scattered:
     or the nearest point (``interpolation="nearest"``), the nearest point outside the
     hull, "inside" when within the hull or within ``radius`` of the nearest point."""
 
-    def __init__(self, points, whiten, radius, interpolation="barycentric"):
+    def __init__(self, points, whiten, radius, interpolation="barycentric", complete=True):
         from scipy.spatial import cKDTree
 
         self.points, self.whiten, self.radius = points, whiten, radius
         self.nearest = interpolation == "nearest"
+        # A mesh stopped at max_points may have gaps inside its hull: there only
+        # images within ``radius`` of a point are in the mesh.
+        self.complete = complete
         self.w = whiten(points)
         self.tree = cKDTree(self.w)
         self.tri = None
         d = points.shape[1]
-        if d > 1 and len(points) > d + 1:
+        if d > 1 and len(points) >= d + 1:
             from scipy.spatial import Delaunay, QhullError
 
             try:
@@ -316,15 +319,16 @@ class _Scattered:
         dist, near = self.tree.query(w)
         corners[:, 0], weights[:, 0] = near, 1.0
         inside = finite & (dist <= self.radius * (1 + 1e-9))
+        hull_ok = finite if self.complete else inside
         if self.nearest:  # inside the hull or near a point: all to the nearest point
             if self.tri is not None:
-                inside |= finite & (self.tri.find_simplex(w) >= 0)
+                inside |= hull_ok & (self.tri.find_simplex(w) >= 0)
             elif d == 1 and len(self.points) > 1:
-                inside |= finite & (w[:, 0] >= self.w[:, 0].min()) & (w[:, 0] <= self.w[:, 0].max())
+                inside |= hull_ok & (w[:, 0] >= self.w[:, 0].min()) & (w[:, 0] <= self.w[:, 0].max())
         elif d == 1 and len(self.points) > 1:
             ws = self.w[self.order, 0]
             k = np.searchsorted(ws, w[:, 0], side="right") - 1
-            mid = finite & (k >= 0) & (k < ws.size - 1)
+            mid = hull_ok & (k >= 0) & (k < ws.size - 1)
             k = k[mid]
             t = (w[mid, 0] - ws[k]) / (ws[k + 1] - ws[k])
             corners[mid, 0], corners[mid, 1] = self.order[k], self.order[k + 1]
@@ -332,9 +336,12 @@ class _Scattered:
             inside |= mid
         elif self.tri is not None:
             s = self.tri.find_simplex(w)
-            hit = finite & (s >= 0)
+            hit = hull_ok & (s >= 0)
             Tm = self.tri.transform[s[hit]]
             b = np.einsum("nij,nj->ni", Tm[:, :d], w[hit] - Tm[:, d])
+            ok = np.all(np.isfinite(b), axis=1)  # a degenerate simplex: the nearest point
+            hit[np.flatnonzero(hit)[~ok]] = False
+            b = b[ok]
             corners[hit] = self.tri.simplices[s[hit]]
             weights[hit] = np.clip(np.column_stack([b, 1.0 - b.sum(axis=1)]), 0.0, 1.0)
             weights[hit] /= weights[hit].sum(axis=1, keepdims=True)
@@ -484,16 +491,19 @@ def markov_mfpt(model, cycle, *, terrain, mesh="reachable", span=None, span_fact
             raise ValueError("span sets a rectangular mesh's half-widths; mesh='reachable' takes radius")
         if radius is None:
             radius = 0.005 if d == 1 else 0.2
-        if not (isinstance(radius, (int, float, np.integer, np.floating)) and math.isfinite(radius)
-                and radius > 0):
+        if not (isinstance(radius, (int, float, np.integer, np.floating)) and not isinstance(radius, bool)
+                and math.isfinite(radius) and radius > 0):
             raise ValueError(f"radius must be a finite number > 0 (standard deviations), got {radius!r}")
         _check_count("max_points", max_points)
+        if not terrain.std > 0:
+            raise ValueError("mesh='reachable' needs ramps of different slopes (its metric is the "
+                             "spread they cause); a single ramp is a deterministic walk, use mesh=21")
         whiten = _whitener(_stationary_cov(model, cycle, terrain, zs, tol), zs)
         bar = progress_bar(total=None, desc="Markov chain: reachable points", unit="point",
                            enabled=progress)
         points, images, complete = _explore(chain, zs, whiten, float(radius), int(max_points), bar)
         bar.close()
-        locator, grid, shape = (_Scattered(points, whiten, float(radius), interpolation), (),
+        locator, grid, shape = (_Scattered(points, whiten, float(radius), interpolation, complete), (),
                                 (len(points),))
     else:
         n = (mesh,) * d if isinstance(mesh, (int, np.integer)) else tuple(mesh)
@@ -514,7 +524,7 @@ def markov_mfpt(model, cycle, *, terrain, mesh="reachable", span=None, span_fact
         bar.update()
         bar.close()
     T, fail, leave = _transitions(chain, locator, images)
-    m, lam, q = _solve(T, fail + leave)
+    m, lam, q, bound = _solve(T, fail + leave)
     first = _from_gait(chain, locator, cycle, m, len(points))
     shape = (R,) + tuple(shape)
     # An eigenvalue within rounding of 1 is a state set that (numerically) never fails.
@@ -522,7 +532,7 @@ def markov_mfpt(model, cycle, *, terrain, mesh="reachable", span=None, span_fact
     return MarkovMFPT(float(first), float(meta), lam, terrain, grid, names, m.reshape(shape),
                       fail.reshape(shape), leave.reshape(shape), q.reshape(shape), chain.maps,
                       chain.failed_maps, model, points, "reachable" if reachable else "grid",
-                      float(radius) if reachable else math.nan, complete, interpolation)
+                      float(radius) if reachable else math.nan, complete, interpolation, bound)
 
 
 def _transitions(chain, locator, images):
@@ -552,19 +562,23 @@ def _transitions(chain, locator, images):
 
 
 def _solve(T, exits):
-    """Expected steps to failure from every state, the largest eigenvalue and the
-    quasi-stationary distribution."""
+    """Expected steps to failure from every state, the largest eigenvalue, the
+    quasi-stationary distribution, and the solve's error bound (``_expected_steps``)."""
     from scipy import sparse
-    from scipy.sparse.linalg import eigs
+    from scipy.sparse.linalg import ArpackNoConvergence, eigs
 
     N = T.shape[0]
-    # States that can never fail (a closed set without exits) walk forever: m = inf
-    # there, and (I - T) is singular on them, so the solve runs on the others only.
+    # States that can never fail (a closed set without exits) walk forever, and so,
+    # in expectation, does every state that can reach one: m = inf there.  The others
+    # only lead to each other, and (I - T) restricted to them is nonsingular.
     can = _can_fail(T, exits)
+    forever = _leads_to(T, ~can)
+    finite = ~forever
     m = np.full(N, np.inf)
-    sub_T = T[can][:, can]
-    if can.any():
-        m[can] = _expected_steps((sparse.identity(int(can.sum()), format="csc") - sub_T).tocsc())
+    bound = 0.0
+    if finite.any():
+        A = (sparse.identity(int(finite.sum()), format="csc") - T[finite][:, finite]).tocsc()
+        m[finite], bound = _expected_steps(A)
     lam, q = 1.0, np.zeros(N)
     if can.all():
         if N <= 400:
@@ -572,34 +586,71 @@ def _solve(T, exits):
             k = int(np.argmax(w.real))
             lam, q = float(w[k].real), np.abs(V[:, k].real)
         else:
-            w, V = eigs(T.T, k=1, which="LR")
-            lam, q = float(w[0].real), np.abs(V[:, 0].real)
+            try:
+                w, V = eigs(T.T, k=1, which="LR", maxiter=max(1000, 10 * N))
+            except ArpackNoConvergence as exc:  # keep what converged, else say so
+                w, V = exc.eigenvalues, exc.eigenvectors
+            if len(w):
+                lam, q = float(w[0].real), np.abs(V[:, 0].real)
+            else:
+                lam, q = math.nan, np.full(N, math.nan)
         q = q / q.sum()
-    return m, lam, q
+    return m, lam, q, bound
+
+
+def _leads_to(T, target):
+    """States from which ``target`` is reachable (``target`` included), backwards
+    through the nonzero pattern of ``T``."""
+    reach = np.asarray(target, bool).copy()
+    TT = T.T.tocsr()
+    frontier = np.nonzero(reach)[0]
+    while frontier.size:
+        pred = np.unique(TT[frontier].indices)
+        pred = pred[~reach[pred]]
+        reach[pred] = True
+        frontier = pred
+    return reach
 
 
 def _expected_steps(A):
-    """Solve ``A m = 1`` for ``A = I - T`` (an M-matrix): BiCGSTAB, which needs no
-    factorization (the Delaunay coupling of a reachable-set mesh fills a sparse LU in:
-    7 s against 0.02 s on 22 000 states), refined on its true residual until its
-    backward error (``|r|_inf / (|A|_inf |m|_inf + 1)``) is below 1e-12, and a sparse
-    LU where it is not."""
+    """Solve ``A m = 1`` for ``A = I - T`` (an M-matrix) and bound the error.
+
+    BiCGSTAB, which needs no factorization (the Delaunay coupling of a reachable-set
+    mesh fills a sparse LU in: 7 s against 0.02 s on 22 000 states), refined on its
+    true residual ``r = 1 - A x``; a sparse LU when that does not reach 1e-10 (or
+    ``1e-14 |A|_inf |x|_inf`` where rounding allows no better).  Since
+    ``A^-1 >= 0`` elementwise and ``A^-1 1 = m``, ``|x - m| <= |r|_inf m`` state by
+    state: ``|r|_inf`` is a bound on the relative error of every expected time, and is
+    returned with the solution (the better of the two solves).  Rounding limits it to
+    about ``1e-16 * max(m)``.
+    """
     from scipy.sparse.linalg import bicgstab, spsolve
 
     b = np.ones(A.shape[0])
     norm_A = float(abs(A).sum(axis=1).max())
     x = np.zeros_like(b)
+    best, best_r = x, 1.0
     res = b
-    for _ in range(3):  # BiCGSTAB, then iterative refinement on the true residual
-        dx, info = bicgstab(A, res, rtol=1e-12, atol=0.0, maxiter=20 * A.shape[0])
-        if info != 0 or not np.all(np.isfinite(dx)):
+
+    def enough(r, x):  # 1e-10, or as close as rounding at this |m| allows
+        return r <= max(1e-10, 1e-14 * norm_A * float(np.abs(x).max()))
+
+    for _ in range(4):  # BiCGSTAB, then iterative refinement on the true residual
+        dx, info = bicgstab(A, res, rtol=1e-12, atol=0.0, maxiter=2000)
+        if not np.all(np.isfinite(dx)):
             break
         x = x + dx
         res = b - A @ x
-        # Backward error: the residual against what rounding allows at this |x|.
-        if np.abs(res).max() <= 1e-12 * (norm_A * np.abs(x).max() + 1.0):
-            return x
-    return spsolve(A, b)
+        r = float(np.abs(res).max())
+        if r < best_r:
+            best, best_r = x, r
+        if enough(best_r, best) or info != 0:
+            break
+    if enough(best_r, best):
+        return best, best_r
+    y = spsolve(A, b)
+    r = float(np.abs(b - A @ y).max()) if np.all(np.isfinite(y)) else math.inf
+    return (y, r) if r < best_r else (best, best_r)
 
 
 def _from_gait(chain, locator, cycle, m, G):
