@@ -70,6 +70,32 @@ def test_frames_never_interpolate_across_an_impact(walk):
     assert piece[0] == 0 and piece[1] == piece[2] == 1
 
 
+@pytest.mark.parametrize("follow", [False, True])
+def test_saved_frames_are_the_pictures_savefig_makes(compass, walk, follow):
+    # save_animation draws GIF frames itself (blitting the walker onto the still part
+    # of a fixed view): every frame must be savefig's picture of it, pixel for pixel,
+    # and the figure must come back as it was.
+    import io
+
+    from hybridgait.plotting.animation import _frames_rgb
+
+    anim = animate(compass, walk, fps=6, follow=follow)
+    spec = anim.hybridgait_frames
+    fig = spec.fig
+    dpi, canvas = fig.dpi, fig.canvas
+    frames = list(_frames_rgb(spec, 60))
+    assert len(frames) == spec.n_frames and fig.dpi == dpi and fig.canvas is canvas
+    assert not any(a.get_animated() for a in spec.moving)
+    for k in (0, spec.n_frames // 2, spec.n_frames - 1):
+        spec.draw(k)
+        buf = io.BytesIO()
+        fig.savefig(buf, format="rgba", dpi=60)
+        ref = np.frombuffer(buf.getvalue(), np.uint8).reshape(*frames[k].shape[:2], 4)[..., :3]
+        np.testing.assert_array_equal(frames[k], ref)
+    assert np.any(frames[0] != frames[-1])  # the walker moved
+    plt.close("all")
+
+
 def test_animation_to_gif_and_inline_html(compass, walk, tmp_path):
     anim = animate(compass, walk, fps=8)
     path = save_animation(anim, tmp_path / "walk.gif")

@@ -202,7 +202,74 @@ def animate(model, traj, *, fps=30, speed=1.0, max_frames=600, follow=None, ax=N
     anim = mpl_animation.FuncAnimation(fig, draw, frames=n_frames, interval=1000.0 / fps,
                                        blit=False, repeat=True)
     anim.hybridgait_fps = fps
+    # What save_animation needs to draw the frames itself (_frames_rgb).
+    moving = [ln for _, ln in lines] + [dots] + ([path] if path is not None else []) \
+        + ([label] if label is not None else [])
+    anim.hybridgait_frames = _FrameSpec(fig, draw, n_frames, bool(follow), moving)
     return anim
+
+
+class _FrameSpec:
+    """The figure, frame function, frame count and moving artists of an animation made
+    by :func:`animate`."""
+
+    def __init__(self, fig, draw, n_frames, follow, moving):
+        self.fig, self.draw, self.n_frames, self.follow = fig, draw, n_frames, follow
+        self.moving = sorted(moving, key=lambda a: a.get_zorder())
+
+
+def _frames_rgb(spec, dpi):
+    """RGB frames ``(height, width, 3)`` uint8 of an animation made by :func:`animate`.
+
+    A fixed view draws the still part of the figure once and blits the walker onto
+    it for every frame; a view that follows the hip redraws the canvas per frame
+    (without ``savefig``'s per-call overhead).  Either way this is the picture
+    ``savefig`` makes of each frame, up to the stacking order of the slope's label
+    (always under the walker here).
+    """
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+    fig = spec.fig
+    old_dpi, old_canvas = fig.dpi, fig.canvas
+    canvas = FigureCanvasAgg(fig)  # an Agg canvas whatever the interactive backend
+    fig.set_dpi(dpi)
+    try:
+        if not spec.follow:
+            for a in spec.moving:
+                a.set_animated(True)
+            canvas.draw()
+            background = canvas.copy_from_bbox(fig.bbox)
+        for k in range(spec.n_frames):
+            spec.draw(k)
+            if spec.follow:
+                canvas.draw()
+            else:
+                canvas.restore_region(background)
+                for a in spec.moving:
+                    a.axes.draw_artist(a)
+            yield np.asarray(canvas.buffer_rgba())[..., :3].copy()
+    finally:
+        for a in spec.moving:
+            a.set_animated(False)
+        fig.set_dpi(old_dpi)
+        fig.set_canvas(old_canvas)
+
+
+def _write_gif(spec, path, fps, dpi):
+    """A GIF of the frames with one shared palette (from the first, middle and last
+    frames), so that Pillow does not quantize every frame on its own."""
+    from PIL import Image
+
+    frames = [Image.fromarray(f) for f in _frames_rgb(spec, dpi)]
+    picks = [frames[0], frames[len(frames) // 2], frames[-1]]
+    w, h = frames[0].size
+    mosaic = Image.new("RGB", (w, h * len(picks)))
+    for i, f in enumerate(picks):
+        mosaic.paste(f, (0, h * i))
+    palette = mosaic.quantize(colors=255, method=Image.Quantize.MEDIANCUT)
+    indexed = [f.quantize(palette=palette, dither=Image.Dither.NONE) for f in frames]
+    indexed[0].save(path, save_all=True, append_images=indexed[1:], duration=int(1000 / fps),
+                    loop=0)
 
 
 def ffmpeg_available() -> bool:
@@ -221,6 +288,11 @@ def save_animation(anim, path, *, fps=None, dpi=80):
     path = Path(path)
     fps = fps or getattr(anim, "hybridgait_fps", 30)
     suffix = path.suffix.lower()
+    spec = getattr(anim, "hybridgait_frames", None)
+    if suffix == ".gif" and spec is not None:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        _write_gif(spec, path, fps, dpi)
+        return path
     if suffix == ".gif":
         writer = mpl_animation.PillowWriter(fps=fps)
     elif suffix == ".mp4":
