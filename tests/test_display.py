@@ -96,6 +96,58 @@ def test_saved_frames_are_the_pictures_savefig_makes(compass, walk, follow):
     plt.close("all")
 
 
+def test_notebook_player_steps_plays_and_wraps(compass, walk, tmp_path):
+    # The player's frames are the saved frames, and its script (run under node with a
+    # minimal DOM, where node is installed) steps, wraps around and plays.
+    import base64
+    import io
+    import re
+    import shutil
+    import subprocess
+
+    from PIL import Image
+
+    from hybridgait.plotting.animation import _frames_rgb
+
+    anim = animate(compass, walk, fps=5)
+    n = anim.hybridgait_frames.n_frames
+    ref = list(_frames_rgb(anim.hybridgait_frames, 50))
+    html = inline(anim, dpi=50)._repr_html_()
+    frames = re.findall(r'"([A-Za-z0-9+/=]{100,})"', html)
+    assert len(frames) == n
+    for k in (0, n - 1):
+        with Image.open(io.BytesIO(base64.b64decode(frames[k]))) as im:
+            assert im.mode == "P" and im.size == (ref[k].shape[1], ref[k].shape[0])
+            err = np.abs(np.asarray(im.convert("RGB"), int) - ref[k]).max(axis=2)
+            assert np.mean(err == 0) > 0.99 and np.mean(err) < 0.5  # one shared palette
+    node = shutil.which("node")
+    if node is None:
+        pytest.skip("node is not installed: the player's script is not run")
+    uid = re.search(r'<div id="(hgplayer[0-9a-f]+)"', html).group(1)
+    script = re.search(r"<script>(.*)</script>", html, re.S).group(1)
+    stub = """var els = {}; var window = {}; var ticks = [];
+var document = {getElementById: function(id) { return els[id] || (els[id] = {id: id}); }};
+function setInterval(f, ms) { ticks.push(ms); return f; }
+function clearInterval(t) {}
+"""
+    drive = f"""var p = window["{uid}"], lab = els["{uid}-label"];
+p.step(-1); console.log(lab.textContent);
+p.step(1); console.log(lab.textContent);
+var tick = null; setInterval = function(f, ms) {{ ticks.push(ms); tick = f; return 1; }};
+p.toggle(); tick(); tick(); console.log(lab.textContent, ticks[0], els["{uid}-btn"].innerHTML);
+p.toggle(); console.log(els["{uid}-btn"].innerHTML);
+p.show(3, true); console.log(els["{uid}-slider"].value);
+"""
+    (tmp_path / "player.js").write_text(stub + script + drive)
+    out = subprocess.run([node, str(tmp_path / "player.js")], capture_output=True, text=True, timeout=60)
+    assert out.returncode == 0, out.stderr
+    lines = out.stdout.splitlines()
+    assert lines[0] == f"{n}/{n}" and lines[1] == f"1/{n}"  # wraps backwards and forwards
+    assert lines[2] == f"3/{n} 200 &#10074;&#10074;"  # two ticks at 5 fps, pause button shown
+    assert lines[3] == "&#9654;" and lines[4] == "3"
+    plt.close("all")
+
+
 def test_animation_to_gif_and_inline_html(compass, walk, tmp_path):
     anim = animate(compass, walk, fps=8)
     path = save_animation(anim, tmp_path / "walk.gif")
@@ -104,7 +156,7 @@ def test_animation_to_gif_and_inline_html(compass, walk, tmp_path):
     with Image.open(path) as im:
         assert im.n_frames == int(round((walk.t[-1] - walk.t[0]) * 8)) + 1
     html = inline(animate(compass, walk, fps=4))._repr_html_()
-    assert "<script" in html and "animation" in html.lower()
+    assert "<script" in html and "hybridgait-player" in html
     with pytest.raises(ValueError, match=".gif or .mp4"):
         save_animation(anim, tmp_path / "walk.avi")
     assert walk.animate(tmp_path / "w2.gif", fps=4).exists()

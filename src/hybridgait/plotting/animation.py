@@ -3,8 +3,8 @@
 :func:`animate` builds a :class:`matplotlib.animation.FuncAnimation` from a model
 and a :class:`~hybridgait.hybrid.Trajectory`; :func:`save_animation` writes it to
 GIF (Pillow, which matplotlib already requires) or MP4 (when ffmpeg is on the
-``PATH``); :func:`inline` shows it in Jupyter as HTML/JavaScript (no ffmpeg, no
-widget extension).
+``PATH``); :func:`inline` shows it in Jupyter as an HTML/JavaScript player (no
+ffmpeg, no widget extension).
 
 The walker is drawn in the world frame: the slope-frame points of the model are
 rotated by the slope ``gamma`` so that walking downhill goes down to the right, and
@@ -255,21 +255,101 @@ def _frames_rgb(spec, dpi):
         fig.set_canvas(old_canvas)
 
 
-def _write_gif(spec, path, fps, dpi):
-    """A GIF of the frames with one shared palette (from the first, middle and last
-    frames), so that Pillow does not quantize every frame on its own."""
+def _indexed_frames(spec, dpi):
+    """The frames as palette images sharing one palette, so that no encoder quantizes
+    every frame on its own.  The palette holds the 256 most frequent colours of the
+    first, middle and last frames (a walking figure has a few hundred colours, most
+    of them antialiased edges): the flat colours stay exact and an edge pixel takes
+    its nearest palette colour."""
     from PIL import Image
+    from scipy.spatial import cKDTree
 
-    frames = [Image.fromarray(f) for f in _frames_rgb(spec, dpi)]
-    picks = [frames[0], frames[len(frames) // 2], frames[-1]]
-    w, h = frames[0].size
-    mosaic = Image.new("RGB", (w, h * len(picks)))
-    for i, f in enumerate(picks):
-        mosaic.paste(f, (0, h * i))
-    palette = mosaic.quantize(colors=255, method=Image.Quantize.MEDIANCUT)
-    indexed = [f.quantize(palette=palette, dither=Image.Dither.NONE) for f in frames]
+    def packed(a):
+        a = a.reshape(-1, 3).astype(np.int32)
+        return (a[:, 0] << 16) | (a[:, 1] << 8) | a[:, 2]
+
+    rgb = list(_frames_rgb(spec, dpi))
+    colours, counts = np.unique(packed(np.concatenate([rgb[0], rgb[len(rgb) // 2], rgb[-1]])),
+                                return_counts=True)
+    top = colours[np.argsort(-counts, kind="stable")[:256]]
+    table = np.stack([(top >> 16) & 255, (top >> 8) & 255, top & 255], axis=1)
+    tree = cKDTree(table)
+    flat = table.astype(np.uint8).ravel().tolist()
+    # Pillow's own palette mapping looks colours up at 6 bits a channel (white became
+    # 252): map exactly where the colour is in the palette, else to the nearest, with
+    # a lookup table over all 2^24 colours filled as colours appear.
+    lut = np.full(1 << 24, -1, dtype=np.int16)
+    out = []
+    for f in rgb:
+        p = packed(f)
+        index = lut[p]
+        new = np.unique(p[index < 0])
+        if new.size:
+            lut[new] = tree.query(np.stack([(new >> 16) & 255, (new >> 8) & 255, new & 255], axis=1))[1]
+            index = lut[p]
+        im = Image.fromarray(index.astype(np.uint8).reshape(f.shape[:2]), mode="P")
+        im.putpalette(flat)
+        out.append(im)
+    return out
+
+
+def _write_gif(spec, path, fps, dpi):
+    indexed = _indexed_frames(spec, dpi)
     indexed[0].save(path, save_all=True, append_images=indexed[1:], duration=int(1000 / fps),
                     loop=0)
+
+
+_PLAYER = """<div id="{uid}" class="hybridgait-player" style="display:inline-block">
+<img id="{uid}-img" alt="frame" src="data:image/png;base64,{first}"/><br/>
+<button title="previous frame" onclick="{uid}.step(-1)">&#9664;</button>
+<button title="play / pause" id="{uid}-btn" onclick="{uid}.toggle()">&#9654;</button>
+<button title="next frame" onclick="{uid}.step(1)">&#9654;&#9646;</button>
+<input type="range" min="0" max="{last}" value="0" id="{uid}-slider" style="width:55%"
+ oninput="{uid}.show(+this.value, true)"/>
+<span id="{uid}-label" style="font-family:monospace">1/{n}</span>
+<script>
+(function() {{
+  var frames = [{frames}];
+  var img = document.getElementById("{uid}-img"), slider = document.getElementById("{uid}-slider"),
+      label = document.getElementById("{uid}-label"), btn = document.getElementById("{uid}-btn");
+  var k = 0, timer = null;
+  function stop() {{ if (timer) {{ clearInterval(timer); timer = null; btn.innerHTML = "&#9654;"; }} }}
+  function show(i, halt) {{
+    if (halt) stop();
+    k = ((i % frames.length) + frames.length) % frames.length;
+    img.src = "data:image/png;base64," + frames[k];
+    slider.value = k; label.textContent = (k + 1) + "/" + frames.length;
+  }}
+  window["{uid}"] = {{
+    show: show,
+    step: function(d) {{ show(k + d, true); }},
+    toggle: function() {{
+      if (timer) {{ stop(); return; }}
+      timer = setInterval(function() {{ show(k + 1); }}, {interval});
+      btn.innerHTML = "&#10074;&#10074;";
+    }}
+  }};
+}})();
+</script>
+</div>"""
+
+
+def _player_html(spec, fps, dpi):
+    """A self-contained HTML/JavaScript player of the frames (palette PNGs): play and
+    pause, frame steps and a slider."""
+    import base64
+    import io
+    import uuid
+
+    encoded = []
+    for im in _indexed_frames(spec, dpi):
+        buf = io.BytesIO()
+        im.save(buf, format="png")
+        encoded.append(base64.b64encode(buf.getvalue()).decode("ascii"))
+    uid = "hgplayer" + uuid.uuid4().hex[:12]
+    return _PLAYER.format(uid=uid, first=encoded[0], last=len(encoded) - 1, n=len(encoded),
+                          frames=",".join(f'"{e}"' for e in encoded),
+                          interval=max(1, int(round(1000 / fps))))
 
 
 def ffmpeg_available() -> bool:
@@ -319,13 +399,24 @@ class _Inline:
         return f"<inline animation, {len(self.html)} characters of HTML>"
 
 
-def inline(anim, *, close=True):
-    """An object that Jupyter displays as an interactive player (``anim.to_jshtml()``).
+def inline(anim, *, close=True, dpi=None):
+    """An object that Jupyter displays as an interactive player: play and pause,
+    frame steps and a slider, in HTML/JavaScript (no ffmpeg, no widget extension).
 
-    With ``close`` the animation's figure is closed so the notebook does not also
-    show its last frame as a static picture.
+    An animation made by :func:`animate` gets the library's player, whose frames are
+    drawn as :func:`save_animation` draws them and stored as palette PNGs (for 4
+    steps of the kneed walker, 5.5 MB in 3.5 s against 11.8 MB in 20 s for
+    ``anim.to_jshtml()``, ``benchmarks/animation.py``); any other animation gets
+    ``anim.to_jshtml()``.
+    ``dpi`` defaults to the figure's.  With ``close`` the animation's figure is
+    closed so the notebook does not also show its last frame as a static picture.
     """
-    html = anim.to_jshtml(fps=getattr(anim, "hybridgait_fps", None))
+    spec = getattr(anim, "hybridgait_frames", None)
+    fps = getattr(anim, "hybridgait_fps", None)
+    if spec is not None:
+        html = _player_html(spec, fps or 30, dpi or spec.fig.dpi)
+    else:
+        html = anim.to_jshtml(fps=fps)
     if close:
         plt.close(anim._fig)
     return _Inline(html)
