@@ -177,6 +177,22 @@ def test_batch_matches_single_maps_with_per_row_parameters():
         assert _time_err(res.step_times[k, -1], hs[-1].t - hs[-2].t) < 10 * 3
 
 
+@pytest.mark.parametrize("name", ["compass", "simplest", "rimless", "kneed", "asymmetric"])
+def test_a_slope_column_builds_the_rows_with_params_builds(name):
+    # A column of slopes (random terrain) fills the slope's entry of the parameter
+    # vector directly instead of one with_params per row: the rows must be exactly
+    # with_params', and a slope out of range must still be refused.
+    from hybridgait.fast._api import _param_rows
+
+    model = MODELS[name]
+    base = np.asarray(model.p, float)
+    slopes = model.gamma + 0.01 * np.random.default_rng(1).standard_normal(40)
+    np.testing.assert_array_equal(_param_rows(model, base, {"gamma": slopes}, 40),
+                                  np.array([model.with_params(gamma=g).p for g in slopes], float))
+    with pytest.raises(ValueError, match="gamma must be in"):
+        _param_rows(model, base, {"gamma": np.append(slopes, 1.7)}, 41)
+
+
 def test_streamed_batch_yields_in_order_and_reports_falls():
     model = MODELS["compass"]
     good = model.default_guess()

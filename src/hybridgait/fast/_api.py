@@ -562,12 +562,43 @@ class BatchResult:
         return self.status == "completed"
 
 
+def _slope_column(model, base, values):
+    """Index of the slope ``gamma`` in the kernel parameter vector, if the vector holds
+    it verbatim and nothing else in it depends on it (probed at the column's two
+    extremes, which ``with_params`` also validates: the slope's valid set is the
+    interval ``(-pi/2, pi/2)``, so every value between them is valid too); else None."""
+    lo, hi = float(values.min()), float(values.max())
+    found = None
+    for v in {lo, hi}:
+        p = np.asarray(model.with_params(gamma=v).p, float)
+        diff = np.flatnonzero(p != base)
+        if diff.size > 1 or (diff.size == 1 and p[diff[0]] != v):
+            return None
+        if diff.size == 1:
+            if found is not None and found != diff[0]:
+                return None
+            found = int(diff[0])
+    if found is None:  # both extremes equal the model's slope: locate it by a probe
+        p = np.asarray(model.with_params(gamma=0.5 * lo + 0.25).p, float)
+        diff = np.flatnonzero(p != base)
+        found = int(diff[0]) if diff.size == 1 and p[diff[0]] == 0.5 * lo + 0.25 else None
+    return found
+
+
 def _param_rows(model, base, params, N):
     """Kernel parameter rows: ``base`` (the binding's vector) or ``model.with_params``."""
     if params is None:
         return np.broadcast_to(base, (N, base.size))
     names = list(params)
     cols = {k: np.broadcast_to(np.asarray(v, float), (N,)) for k, v in params.items()}
+    if names == ["gamma"] and N > 8 and np.all(np.isfinite(cols["gamma"])):
+        # A column of slopes (a random terrain): one row per value would cost a
+        # with_params each, a third of a compiled map.
+        j = _slope_column(model, np.asarray(base, float), cols["gamma"])
+        if j is not None:
+            rows = np.tile(np.asarray(base, float), (N, 1))
+            rows[:, j] = cols["gamma"]
+            return rows
     rows = np.empty((N, base.size))
     seen = {}  # rows of repeated values (a discrete terrain's few slopes) are built once
     for k in range(N):
