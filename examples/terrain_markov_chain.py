@@ -50,9 +50,10 @@ def main():
             results[(radius, interp)].append(r.mfpt)
             print(f"sigma {sd:.2f} deg, {interp} radius {radius}: MFPT {r.mfpt:.4g} steps "
                   f"(metastable {r.metastable_mfpt:.4g}; {r.mesh_size} points)", flush=True)
-        fp = first_passage(model, cycle, terrain=terrain, walkers=walkers,
-                           max_steps=int(40 * max(results[chains[-1]][-1], 10)), seed=1,
-                           backend=backend)
+        expected = results[chains[-1]][-1]  # inf if no sequence of ramps makes it fall
+        max_steps = int(40 * max(expected, 10)) if np.isfinite(expected) else 100_000
+        fp = first_passage(model, cycle, terrain=terrain, walkers=walkers, max_steps=max_steps,
+                           seed=1, backend=backend)
         lo, hi = fp.mfpt_interval()
         mc.append((fp.mfpt, lo, hi))
         print(f"sigma {sd:.2f} deg, Monte Carlo: {fp.mfpt:.4g} steps (95 % {lo:.4g} .. {hi:.4g}, "

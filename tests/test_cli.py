@@ -221,7 +221,7 @@ def test_terrain_matches_the_api_and_saves(tmp_path):
 
 
 def test_terrain_chain_matches_the_api(tmp_path):
-    from hybridgait.analysis import DiscreteSlopes, markov_mfpt
+    from hybridgait.analysis import DiscreteSlopes, first_passage, markov_mfpt
 
     rc, out, err = run("terrain", "rimless", "--sigma", "0.012", "--walkers", "4", "--max-steps", "50",
                        "--chain", "5", "--radius", "0.05", "--interpolation", "nearest",
@@ -229,16 +229,25 @@ def test_terrain_chain_matches_the_api(tmp_path):
     assert rc == 0, err
     doc = json.loads(out)["markov_chain"]
     model = hg.RimlessWheel()
-    ref = markov_mfpt(model, hg.find_limit_cycle(model), terrain=DiscreteSlopes.gaussian(0.012, 5),
-                      radius=0.05, interpolation="nearest")
+    cycle = hg.find_limit_cycle(model)
+    terrain = DiscreteSlopes.gaussian(0.012, 5)
+    ref = markov_mfpt(model, cycle, terrain=terrain, radius=0.05, interpolation="nearest")
     assert doc["mfpt"] == pytest.approx(ref.mfpt, rel=1e-9)
-    assert (doc["mesh_points"], doc["ramps"], doc["interpolation"]) == (ref.mesh_size, 5, "nearest")
-    assert hg.load(tmp_path / "t.npz")["markov_chain"].mfpt == pytest.approx(ref.mfpt, rel=1e-9)
-    rc, out, err = run("terrain", "rimless", "--sigma", "0.012", "--chain", "0")
-    assert rc == 2 and "--chain must be" in err
-    rc, out, err = run("terrain", "rimless", "--sigma", "0.012", "--walkers", "2", "--chain", "3",
-                       "--radius", "-1", "--no-progress")
-    assert rc == 2 and "radius must be" in err
+    assert (doc["mesh_size"], doc["ramps"], doc["interpolation"]) == (ref.mesh_size, 5, "nearest")
+    saved = hg.load(tmp_path / "t.npz")
+    assert saved["markov_chain"].mfpt == pytest.approx(ref.mfpt, rel=1e-9)
+    # Monte Carlo walked the same five ramps as the chain, for a like-for-like comparison.
+    assert saved["first_passage"].terrain == terrain and json.loads(out)["first_passage"]["ramps"] == 5
+    mc = first_passage(model, cycle, terrain=terrain, walkers=4, max_steps=50)
+    np.testing.assert_array_equal(saved["first_passage"].steps, mc.steps)
+    for bad, msg in [(["--chain", "1"], "--chain must be a number of ramps >= 2"),
+                     (["--radius", "0.1"], "give --chain RAMPS too"),
+                     (["--chain", "3", "--radius", "-1"], "--radius must be"),
+                     (["--chain", "3", "--interpolation", "cubic"], "invalid choice")]:
+        rc, out, err = run("terrain", "rimless", "--sigma", "0.012", *bad)
+        assert rc == 2 and msg in err, (bad, err)
+    rc, out, err = run("terrain", "rimless", "--sigma", "0")
+    assert rc == 2 and "--sigma must be a number > 0" in err
 
 
 def test_outputs_into_a_missing_directory_are_refused_before_computing(tmp_path):

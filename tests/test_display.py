@@ -126,17 +126,18 @@ def test_notebook_player_steps_plays_and_wraps(compass, walk, tmp_path):
     uid = re.search(r'<div id="(hgplayer[0-9a-f]+)"', html).group(1)
     script = re.search(r"<script>(.*)</script>", html, re.S).group(1)
     stub = """var els = {}; var window = {}; var ticks = [];
-var document = {getElementById: function(id) { return els[id] || (els[id] = {id: id}); }};
+var document = {getElementById: function(id) { return els[id] || (els[id] = {id: id}); },
+                body: {contains: function(e) { return true; }}};
 function setInterval(f, ms) { ticks.push(ms); return f; }
 function clearInterval(t) {}
 """
-    drive = f"""var p = window["{uid}"], lab = els["{uid}-label"];
+    drive = f"""var p = window["{uid}"], lab = document.getElementById("{uid}-label");
 p.step(-1); console.log(lab.textContent);
 p.step(1); console.log(lab.textContent);
 var tick = null; setInterval = function(f, ms) {{ ticks.push(ms); tick = f; return 1; }};
-p.toggle(); tick(); tick(); console.log(lab.textContent, ticks[0], els["{uid}-btn"].innerHTML);
-p.toggle(); console.log(els["{uid}-btn"].innerHTML);
-p.show(3, true); console.log(els["{uid}-slider"].value);
+p.toggle(); tick(); tick(); console.log(lab.textContent, ticks[0], document.getElementById("{uid}-btn").innerHTML);
+p.toggle(); console.log(document.getElementById("{uid}-btn").innerHTML);
+p.show(3, true); console.log(document.getElementById("{uid}-slider").value);
 """
     (tmp_path / "player.js").write_text(stub + script + drive)
     out = subprocess.run([node, str(tmp_path / "player.js")], capture_output=True, text=True, timeout=60)
@@ -145,7 +146,20 @@ p.show(3, true); console.log(els["{uid}-slider"].value);
     assert lines[0] == f"{n}/{n}" and lines[1] == f"1/{n}"  # wraps backwards and forwards
     assert lines[2] == f"3/{n} 200 &#10074;&#10074;"  # two ticks at 5 fps, pause button shown
     assert lines[3] == "&#9654;" and lines[4] == "3"
+    # Each display of the same player gets its own element ids.
+    player = inline(animate(compass, walk, fps=5), dpi=30)
+    ids = {re.search(r'<div id="(hgplayer[0-9a-f]+)"', player._repr_html_()).group(1) for _ in range(3)}
+    assert len(ids) == 3
     plt.close("all")
+
+
+def test_gif_frame_durations_keep_the_frame_rate():
+    from hybridgait.plotting.animation import gif_durations
+
+    d = gif_durations(300, 30)
+    assert set(d) == {30, 40} and all(x % 10 == 0 for x in d)
+    assert sum(d) == pytest.approx(10_000, abs=10)  # 300 frames at 30 fps: 10 s
+    assert gif_durations(5, 25) == [40] * 5 and gif_durations(3, 200) == [10, 10, 10]
 
 
 def test_animation_to_gif_and_inline_html(compass, walk, tmp_path):
@@ -155,9 +169,15 @@ def test_animation_to_gif_and_inline_html(compass, walk, tmp_path):
 
     with Image.open(path) as im:
         assert im.n_frames == int(round((walk.t[-1] - walk.t[0]) * 8)) + 1
+        total = 0
+        for k in range(im.n_frames):
+            im.seek(k)
+            total += im.info["duration"]
+        assert total == pytest.approx(1000 * im.n_frames / 8, abs=10)  # 8 fps on average
     html = inline(animate(compass, walk, fps=4))._repr_html_()
     assert "<script" in html and "hybridgait-player" in html
     with pytest.raises(ValueError, match=".gif or .mp4"):
         save_animation(anim, tmp_path / "walk.avi")
-    assert walk.animate(tmp_path / "w2.gif", fps=4).exists()
     plt.close("all")
+    assert walk.animate(tmp_path / "w2.gif", fps=4, dpi=40).exists()
+    assert plt.get_fignums() == []  # the saved animation's figure is closed

@@ -472,6 +472,14 @@ def cmd_terrain(args, extra):
     from .analysis.terrain import first_passage, gait_sensitivity
 
     _check_out(args.save, _RESULT_SUFFIXES, "--save")
+    if args.chain is not None and args.chain < 2:
+        raise CliError(f"--chain must be a number of ramps >= 2, got {args.chain}")
+    if args.chain is None and (args.radius is not None or args.interpolation is not None):
+        raise CliError("--radius and --interpolation set the Markov chain: give --chain RAMPS too")
+    if args.radius is not None and not (math.isfinite(args.radius) and args.radius > 0):
+        raise CliError(f"--radius must be a number > 0 (standard deviations), got {args.radius}")
+    if not (math.isfinite(args.sigma) and args.sigma > 0):
+        raise CliError(f"--sigma must be a number > 0 (rad), got {args.sigma}")
     model = build_model(args.model, extra)
     if not getattr(model, "slope_angles", ()):
         raise CliError(f"terrain needs a passive slope walker, not {args.model!r}")
@@ -485,21 +493,21 @@ def cmd_terrain(args, extra):
     if cycle.stable:
         gs = gait_sensitivity(model, cycle, tol=tol, backend=args.backend)
         gsn = gs.norm()
-    if args.chain is not None and args.chain < 1:
-        raise CliError(f"--chain must be a number of ramps >= 1, got {args.chain}")
-    if args.radius is not None and not (math.isfinite(args.radius) and args.radius > 0):
-        raise CliError(f"--radius must be a number > 0 (standard deviations), got {args.radius}")
     if args.chain is not None and not cycle.stable:
         raise CliError("--chain needs a stable gait (its mesh is whitened by the gait's linearization)")
-    fp = first_passage(model, cycle, sigma=args.sigma, walkers=args.walkers, max_steps=args.max_steps,
-                       seed=args.seed, backend=args.backend, tol=tol)
-    chain = None
-    if args.chain is not None:
-        from .analysis.markov import markov_mfpt
+    terrain = chain = None
+    if args.chain is not None:  # Monte Carlo walks the chain's ramps, for a comparison
         from .analysis.terrain import DiscreteSlopes
 
-        chain = markov_mfpt(model, cycle, terrain=DiscreteSlopes.gaussian(args.sigma, args.chain),
-                            radius=args.radius, interpolation=args.interpolation, tol=tol,
+        terrain = DiscreteSlopes.gaussian(args.sigma, args.chain)
+    fp = first_passage(model, cycle, sigma=None if terrain else args.sigma, terrain=terrain,
+                       walkers=args.walkers, max_steps=args.max_steps, seed=args.seed,
+                       backend=args.backend, tol=tol)
+    if terrain is not None:
+        from .analysis.markov import markov_mfpt
+
+        chain = markov_mfpt(model, cycle, terrain=terrain, radius=args.radius,
+                            interpolation=args.interpolation or "barycentric", tol=tol,
                             backend=args.backend, progress=not args.no_progress)
     if args.save:
         hg.save({"cycle": cycle, "gait_sensitivity": gs, "first_passage": fp, "markov_chain": chain},
@@ -507,7 +515,8 @@ def cmd_terrain(args, extra):
     lo, hi = fp.mfpt_interval()
     payload = {"model": _model_json(args.model, model), "cycle": _cycle_json(cycle),
                "gait_sensitivity_norm": _num(gsn) if gsn is not None else None,
-               "first_passage": {"sigma": fp.sigma, "walkers": fp.walkers, "max_steps": fp.max_steps,
+               "first_passage": {"sigma": fp.sigma, "ramps": args.chain,
+                                 "walkers": fp.walkers, "max_steps": fp.max_steps,
                                  "seed": fp.seed, "failures": fp.failures, "attempts": fp.attempts,
                                  "mfpt": _num(fp.mfpt), "interval_95": [_num(lo), _num(hi)],
                                  "no_failure": fp.failures == 0,  # then mfpt and the upper end are inf (null)
@@ -515,7 +524,7 @@ def cmd_terrain(args, extra):
     if chain is not None:
         payload["markov_chain"] = {"ramps": args.chain, "mfpt": _num(chain.mfpt),
                                    "metastable_mfpt": _num(chain.metastable_mfpt),
-                                   "mesh_points": chain.mesh_size, "radius": chain.radius,
+                                   "mesh_size": chain.mesh_size, "radius": chain.radius,
                                    "interpolation": chain.interpolation, "complete": chain.complete,
                                    "leave_share": chain.leave_share, "maps": chain.maps,
                                    "solve_error": chain.solve_error}
@@ -626,14 +635,16 @@ def _parser():
                     help="steps after which a walk counts as surviving (default 1000)")
     sp.add_argument("--seed", type=int, default=0, help="walk i draws from the stream (seed, i) (default 0)")
     sp.add_argument("--chain", type=int, metavar="RAMPS",
-                    help="also the Markov-chain MFPT of Byl and Tedrake on RAMPS equal-probability "
-                         "ramps of the same spread (reachable-set mesh)")
+                    help="walk RAMPS (>= 2) equal-probability ramps of the normal distribution "
+                         "of SIGMA instead of Gaussian slopes, and add the Markov-chain MFPT of "
+                         "Byl and Tedrake on them (reachable-set mesh)")
     sp.add_argument("--radius", type=float, default=None,
                     help="--chain mesh spacing in linear stationary standard deviations "
                          "(default 0.2, 0.005 on a 1-D section)")
-    sp.add_argument("--interpolation", choices=("barycentric", "nearest"), default="barycentric",
+    sp.add_argument("--interpolation", choices=("barycentric", "nearest"), default=None,
                     help="--chain transition weights (default barycentric)")
-    sp.add_argument("--no-progress", action="store_true", dest="no_progress")
+    sp.add_argument("--no-progress", action="store_true", dest="no_progress",
+                    help="no progress bar for --chain")
     sp.add_argument("--save", help="write the cycle, gait sensitivity, first passage and chain, "
                                    "a dict (.json, .npz or .h5)")
     sp.set_defaults(func=cmd_terrain)

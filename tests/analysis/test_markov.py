@@ -311,8 +311,15 @@ def test_reachable_mesh_rejects_bad_input(wheel):
         markov_mfpt(m, cycle, terrain=TERRAIN, mesh="reachable", radius=0.0)
     with pytest.raises(ValueError, match="span sets a rectangular"):
         markov_mfpt(m, cycle, terrain=TERRAIN, span=[0.1])  # the default mesh is "reachable"
-    with pytest.raises(ValueError, match="or 'reachable'"):
+    with pytest.raises(ValueError, match="mesh must be 'reachable', an integer >= 2"):
         markov_mfpt(m, cycle, terrain=TERRAIN, mesh="adaptive")
+    with pytest.raises(ValueError, match="radius and max_points set the reachable-set mesh"):
+        markov_mfpt(m, cycle, terrain=TERRAIN, mesh=50, radius=0.5)
+    with pytest.raises(ValueError, match="radius and max_points set the reachable-set mesh"):
+        markov_mfpt(m, cycle, terrain=TERRAIN, mesh=50, max_points=3)
+    with pytest.warns(UserWarning, match="only 1 points"):
+        r = markov_mfpt(m, cycle, terrain=TERRAIN, radius=1000.0)
+    assert r.mesh_size == 1
     with pytest.raises(ValueError, match="max_points"):
         markov_mfpt(m, cycle, terrain=TERRAIN, mesh="reachable", max_points=0)
     with pytest.raises(ValueError, match="interpolation must be"):

@@ -166,8 +166,8 @@ class MarkovMFPT:
                 ("eigenvalue", self.eigenvalue, ""), ("ramps", str(len(self.terrain.deviations)), ""),
                 ("terrain std", self.terrain.std, "rad"),
                 ("mesh", self._mesh_text(" x "), ""), ("interpolation", self.interpolation, ""),
-                ("leave_share", self.leave_share, ""), ("maps", str(self.maps), ""),
-                ("failed_maps", str(self.failed_maps), "")]
+                ("leave_share", self.leave_share, ""), ("solve_error", self.solve_error, "relative"),
+                ("maps", str(self.maps), ""), ("failed_maps", str(self.failed_maps), "")]
         name = type(self.model).__name__ if self.model is not None else "walker"
         return html_table(f"Markov-chain first passage of {name}", rows,
                           note="check convergence in the mesh before quoting a number")
@@ -179,7 +179,7 @@ class MarkovMFPT:
             mesh += ", nearest"
         return (f"MarkovMFPT(mfpt={self.mfpt:.6g} steps, metastable_mfpt={self.metastable_mfpt:.6g} steps, "
                 f"ramps={len(self.terrain.deviations)}, mesh={mesh} on {self.section_names}, "
-                f"leave_share={self.leave_share:.3g}, maps={self.maps})")
+                f"leave_share={self.leave_share:.3g}, solve_error={self.solve_error:.2g}, maps={self.maps})")
 
 
 def _section_at(model, dev):
@@ -408,7 +408,7 @@ def _whitener(P, zs):
 
 
 def markov_mfpt(model, cycle, *, terrain, mesh="reachable", span=None, span_factor=10.0, radius=None,
-                max_points=100_000, interpolation="barycentric", tol=None, backend="scipy", workers=2, progress=False) -> MarkovMFPT:
+                max_points=None, interpolation="barycentric", tol=None, backend="scipy", workers=2, progress=False) -> MarkovMFPT:
     """Mean first-passage time of ``cycle`` on ``terrain`` from the Markov chain on a
     mesh of the Poincaré section (module docstring).
 
@@ -432,12 +432,13 @@ def markov_mfpt(model, cycle, *, terrain, mesh="reachable", span=None, span_fact
         Reachable-set mesh: spacing in linear stationary standard deviations (> 0);
         halving it multiplies the points by about ``2^d``.  Default: 0.2 on sections
         of two or more coordinates (the compass gait's 3-D section is within 3 %
-        there: 10 000 points, 14 s on the fast backend), 0.005 on a 1-D section
+        there: 10 000 points, 480 000 maps, 14 s on the fast backend and about 15 min
+        on the scipy path), 0.005 on a 1-D section
         (about 900 points on the rimless wheel, within 0.2 %).  Halve it until the
         MFPT stops changing.
-    max_points : int
-        Reachable-set mesh: at most this many points (``complete`` is False when it
-        stops there).
+    max_points : int, optional
+        Reachable-set mesh: at most this many points (default 100 000; ``complete``
+        is False when it stops there).
     interpolation : {"barycentric", "nearest"}
         How an image's probability goes to the mesh: interpolation weights
         (multilinear on a grid, barycentric on the reachable set; linear in 1-D), or
@@ -484,11 +485,14 @@ def markov_mfpt(model, cycle, *, terrain, mesh="reachable", span=None, span_fact
     zs = nominal.reduce(cycle.state)
     d = zs.size
     reachable = isinstance(mesh, str)
+    mesh_kinds = (f"'reachable', an integer >= 2, or {d} integers >= 2 (one per section coordinate "
+                  f"{names})")
     if reachable:
         if mesh != "reachable":
-            raise ValueError(f"mesh must be an integer >= 2, {d} of them, or 'reachable', got {mesh!r}")
+            raise ValueError(f"mesh must be {mesh_kinds}, got {mesh!r}")
         if span is not None:
             raise ValueError("span sets a rectangular mesh's half-widths; mesh='reachable' takes radius")
+        max_points = 100_000 if max_points is None else max_points
         if radius is None:
             radius = 0.005 if d == 1 else 0.2
         if not (isinstance(radius, (int, float, np.integer, np.floating)) and not isinstance(radius, bool)
@@ -503,13 +507,21 @@ def markov_mfpt(model, cycle, *, terrain, mesh="reachable", span=None, span_fact
                            enabled=progress)
         points, images, complete = _explore(chain, zs, whiten, float(radius), int(max_points), bar)
         bar.close()
+        if len(points) < 4 * (d + 1):
+            import warnings
+
+            warnings.warn(f"the reachable-set mesh has only {len(points)} points: radius {radius:g} is "
+                          "coarse for this terrain's spread (halve it until the MFPT stops changing)",
+                          stacklevel=2)
         locator, grid, shape = (_Scattered(points, whiten, float(radius), interpolation, complete), (),
                                 (len(points),))
     else:
+        if radius is not None or max_points is not None:
+            raise ValueError("radius and max_points set the reachable-set mesh; a rectangular mesh "
+                             "(mesh=int) takes span or span_factor")
         n = (mesh,) * d if isinstance(mesh, (int, np.integer)) else tuple(mesh)
         if len(n) != d or not all(isinstance(k, (int, np.integer)) and k >= 2 for k in n):
-            raise ValueError(f"mesh must be an integer >= 2 or {d} of them (one per section coordinate "
-                             f"{names}), or 'reachable', got {mesh!r}")
+            raise ValueError(f"mesh must be {mesh_kinds}, got {mesh!r}")
         if span is None:
             sd = np.sqrt(np.maximum(np.diag(_stationary_cov(model, cycle, terrain, zs, tol)), 0.0))
             span = np.maximum(span_factor * sd, 1e-6 * np.maximum(1.0, np.abs(zs)))

@@ -127,19 +127,26 @@ class Trajectory:
 
         return plot_trajectory(self, names, **kwargs)
 
-    def animate(self, path=None, **kwargs):
-        """Animation of the walk (needs ``model``); see :func:`hybridgait.plotting.animate`.
+    def animate(self, path=None, *, dpi=80, **kwargs):
+        """Animation of the walk (needs ``model``); see :func:`hybridgait.plotting.animate`
+        for the keyword arguments.
 
-        With ``path`` (``.gif`` or ``.mp4``) it is written there; without, the
-        matplotlib animation is returned (in Jupyter, ``hybridgait.plotting.to_html``
-        displays it inline).
+        With ``path`` (``.gif`` or ``.mp4``) it is written there at ``dpi`` and its
+        figure closed, and the path is returned; without, the matplotlib animation is
+        returned (in Jupyter, ``hybridgait.plotting.inline(anim)`` shows it as a
+        player).
         """
+        import matplotlib.pyplot as plt
+
         from ..plotting.animation import animate, save_animation
 
         if self.model is None:
             raise ValueError("this trajectory has no model: use hybridgait.plotting.animate(model, traj)")
-        anim = animate(self.model, self, **{k: v for k, v in kwargs.items() if k != "fps"},
-                       fps=kwargs.get("fps", 30))
+        fps = kwargs.pop("fps", 30)
+        anim = animate(self.model, self, fps=fps, **kwargs)
         if path is None:
             return anim
-        return save_animation(anim, path, fps=kwargs.get("fps", 30))
+        try:
+            return save_animation(anim, path, fps=fps, dpi=dpi)
+        finally:
+            plt.close(anim._fig)

@@ -23,7 +23,7 @@ import numpy as np
 from matplotlib import animation as mpl_animation
 from matplotlib.patches import Polygon
 
-__all__ = ["animate", "save_animation", "inline", "frame_states"]
+__all__ = ["animate", "save_animation", "inline", "frame_states", "gif_durations"]
 
 _LEG_COLORS = ("tab:blue", "tab:orange")
 
@@ -157,8 +157,12 @@ def animate(model, traj, *, fps=30, speed=1.0, max_frames=600, follow=None, ax=N
                          edgecolor="none", zorder=0))
     ax.plot([p0[0], p1[0]], [p0[1], p1[1]], color="k", lw=1.2, zorder=1)
     if gamma:
-        ax.plot([p0[0], p1[0]], [p0[1], p0[1]], color="0.6", lw=0.6, ls=":", zorder=0)
-        ax.annotate(f"slope {np.degrees(gamma):.2f}°", p0 + [0.3 * height, 0.05 * height],
+        # The horizontal and the label start where the ground is in view at the start:
+        # below the walker's leftmost point.
+        x_left = float(allpts[:, 0].min())
+        g_left = np.array([x_left, -x_left * s / c])
+        ax.plot([g_left[0], p1[0]], [g_left[1], g_left[1]], color="0.6", lw=0.6, ls=":", zorder=0)
+        ax.annotate(f"slope {np.degrees(gamma):.2f}°", g_left + [0.05 * height, 0.04 * height],
                     fontsize=8, color="0.3")
     lines = []
     for link in model.links:
@@ -293,15 +297,24 @@ def _indexed_frames(spec, dpi):
     return out
 
 
+def gif_durations(n, fps):
+    """Frame durations (ms) of an ``n``-frame GIF at ``fps``: GIF stores centiseconds,
+    so each frame lasts until the next multiple of 10 ms nearest its ideal end, and the
+    average rate is ``fps`` (30 fps: 30, 40, 30 ms...; one constant 30 ms would play
+    10 % fast)."""
+    ends = np.round(np.arange(1, n + 1) * 100.0 / fps) * 10.0
+    return np.maximum(np.diff(np.concatenate([[0.0], ends])), 10.0).astype(int).tolist()
+
+
 def _write_gif(spec, path, fps, dpi):
     indexed = _indexed_frames(spec, dpi)
-    indexed[0].save(path, save_all=True, append_images=indexed[1:], duration=int(1000 / fps),
-                    loop=0)
+    indexed[0].save(path, save_all=True, append_images=indexed[1:],
+                    duration=gif_durations(len(indexed), fps), loop=0)
 
 
 _PLAYER = """<div id="{uid}" class="hybridgait-player" style="display:inline-block">
 <img id="{uid}-img" alt="frame" src="data:image/png;base64,{first}"/><br/>
-<button title="previous frame" onclick="{uid}.step(-1)">&#9664;</button>
+<button title="previous frame" onclick="{uid}.step(-1)">&#9646;&#9664;</button>
 <button title="play / pause" id="{uid}-btn" onclick="{uid}.toggle()">&#9654;</button>
 <button title="next frame" onclick="{uid}.step(1)">&#9654;&#9646;</button>
 <input type="range" min="0" max="{last}" value="0" id="{uid}-slider" style="width:55%"
@@ -310,23 +323,32 @@ _PLAYER = """<div id="{uid}" class="hybridgait-player" style="display:inline-blo
 <script>
 (function() {{
   var frames = [{frames}];
-  var img = document.getElementById("{uid}-img"), slider = document.getElementById("{uid}-slider"),
-      label = document.getElementById("{uid}-label"), btn = document.getElementById("{uid}-btn");
-  var k = 0, timer = null;
-  function stop() {{ if (timer) {{ clearInterval(timer); timer = null; btn.innerHTML = "&#9654;"; }} }}
+  var k = 0, timer = null, els = null;
+  function get() {{  // looked up on first use: the output may not be in the page yet
+    if (!els) els = {{img: document.getElementById("{uid}-img"),
+                      slider: document.getElementById("{uid}-slider"),
+                      label: document.getElementById("{uid}-label"),
+                      btn: document.getElementById("{uid}-btn")}};
+    return els;
+  }}
+  function stop() {{ if (timer) {{ clearInterval(timer); timer = null; get().btn.innerHTML = "&#9654;"; }} }}
   function show(i, halt) {{
     if (halt) stop();
+    var e = get();
     k = ((i % frames.length) + frames.length) % frames.length;
-    img.src = "data:image/png;base64," + frames[k];
-    slider.value = k; label.textContent = (k + 1) + "/" + frames.length;
+    e.img.src = "data:image/png;base64," + frames[k];
+    e.slider.value = k; e.label.textContent = (k + 1) + "/" + frames.length;
   }}
   window["{uid}"] = {{
     show: show,
     step: function(d) {{ show(k + d, true); }},
     toggle: function() {{
       if (timer) {{ stop(); return; }}
-      timer = setInterval(function() {{ show(k + 1); }}, {interval});
-      btn.innerHTML = "&#10074;&#10074;";
+      timer = setInterval(function() {{
+        if (!document.body || !document.body.contains(get().img)) {{ stop(); return; }}  // output removed
+        show(k + 1);
+      }}, {interval});
+      get().btn.innerHTML = "&#10074;&#10074;";
     }}
   }};
 }})();
@@ -346,10 +368,10 @@ def _player_html(spec, fps, dpi):
         buf = io.BytesIO()
         im.save(buf, format="png")
         encoded.append(base64.b64encode(buf.getvalue()).decode("ascii"))
-    uid = "hgplayer" + uuid.uuid4().hex[:12]
-    return _PLAYER.format(uid=uid, first=encoded[0], last=len(encoded) - 1, n=len(encoded),
+    html = _PLAYER.format(uid="{uid}", first=encoded[0], last=len(encoded) - 1, n=len(encoded),
                           frames=",".join(f'"{e}"' for e in encoded),
                           interval=max(1, int(round(1000 / fps))))
+    return html.replace("{", "{{").replace("}", "}}").replace("{{uid}}", "{uid}")
 
 
 def ffmpeg_available() -> bool:
@@ -387,13 +409,20 @@ def save_animation(anim, path, *, fps=None, dpi=80):
 
 
 class _Inline:
-    """HTML/JavaScript player of an animation, shown by Jupyter through ``_repr_html_``."""
+    """HTML/JavaScript player of an animation, shown by Jupyter through ``_repr_html_``.
 
-    def __init__(self, html):
-        self.html = html
+    ``template`` holds ``{uid}`` where the player's element ids go: every display
+    gets fresh ids, so the same object shown twice gives two independent players."""
+
+    def __init__(self, html, template=None):
+        self.html, self.template = html, template
 
     def _repr_html_(self):
-        return self.html
+        if self.template is None:
+            return self.html
+        import uuid
+
+        return self.template.format(uid="hgplayer" + uuid.uuid4().hex[:12])
 
     def __repr__(self):
         return f"<inline animation, {len(self.html)} characters of HTML>"
@@ -414,9 +443,10 @@ def inline(anim, *, close=True, dpi=None):
     spec = getattr(anim, "hybridgait_frames", None)
     fps = getattr(anim, "hybridgait_fps", None)
     if spec is not None:
-        html = _player_html(spec, fps or 30, dpi or spec.fig.dpi)
+        template = _player_html(spec, fps or 30, dpi or spec.fig.dpi)
+        out = _Inline(template.format(uid="hgplayer"), template)
     else:
-        html = anim.to_jshtml(fps=fps)
+        out = _Inline(anim.to_jshtml(fps=fps))
     if close:
         plt.close(anim._fig)
-    return _Inline(html)
+    return out
