@@ -410,3 +410,19 @@ def test_states_that_can_reach_a_never_failing_set_walk_forever():
     T = sparse.csr_matrix(np.array([[0.5, 0.0], [0.0, 1.0]]))
     m, *_ = _solve(T, np.array([0.5, 0.0]))
     assert m[0] == pytest.approx(2.0, rel=1e-12) and np.isinf(m[1])
+
+
+def test_an_unconverged_eigenvalue_is_nan_not_a_number(monkeypatch):
+    # ARPACK giving up must not crash the chain nor pass for an answer: the expected
+    # steps still come from the linear solve, the eigenvalue and distribution are NaN.
+    import scipy.sparse.linalg as sl
+
+    from hybridgait.analysis.markov import _solve
+
+    def no_convergence(*args, **kwargs):
+        raise sl.ArpackNoConvergence("no convergence", np.array([]), np.zeros((600, 0)))
+
+    monkeypatch.setattr(sl, "eigs", no_convergence)
+    m, lam, q, bound = _solve(_substochastic(600, 0.9).tocsr(), np.full(600, 0.1))
+    np.testing.assert_allclose(m, 10.0, rtol=1e-9)
+    assert math.isnan(lam) and np.isnan(q).all() and bound <= 1e-10

@@ -76,7 +76,8 @@ class MarkovMFPT:
         Expected steps to failure starting on the gait (landed on the nominal slope).
     metastable_mfpt : float
         ``1 / (1 - eigenvalue)``: expected steps to failure from the quasi-stationary
-        distribution.
+        distribution (``inf`` when some states never fail, NaN if the eigenvalue
+        solver did not converge).
     eigenvalue : float
         Largest eigenvalue of the transition matrix among the non-failed states.
     terrain : DiscreteSlopes
@@ -539,8 +540,9 @@ def markov_mfpt(model, cycle, *, terrain, mesh="reachable", span=None, span_fact
     m, lam, q, bound = _solve(T, fail + leave)
     first = _from_gait(chain, locator, cycle, m, len(points))
     shape = (R,) + tuple(shape)
-    # An eigenvalue within rounding of 1 is a state set that (numerically) never fails.
-    meta = 1.0 / (1.0 - lam) if lam < 1.0 - 1e-12 else math.inf
+    # An eigenvalue within rounding of 1 is a state set that (numerically) never fails;
+    # NaN when ARPACK did not converge on it.
+    meta = math.nan if math.isnan(lam) else 1.0 / (1.0 - lam) if lam < 1.0 - 1e-12 else math.inf
     return MarkovMFPT(float(first), float(meta), lam, terrain, grid, names, m.reshape(shape),
                       fail.reshape(shape), leave.reshape(shape), q.reshape(shape), chain.maps,
                       chain.failed_maps, model, points, "reachable" if reachable else "grid",
