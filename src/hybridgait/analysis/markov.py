@@ -246,12 +246,6 @@ class _Chain:
         return out
 
 
-def _can_fail(T, exits):
-    """States from which the failure state is reachable: those with an exit, and
-    every state leading to one."""
-    return _leads_to(T, exits > 0)
-
-
 class _Grid:
     """A rectangular mesh with multilinear interpolation (or the nearest grid point)."""
 
@@ -585,7 +579,7 @@ def _solve(T, exits):
     # States that can never fail (a closed set without exits) walk forever, and so,
     # in expectation, does every state that can reach one: m = inf there.  The others
     # only lead to each other, and (I - T) restricted to them is nonsingular.
-    can = _can_fail(T, exits)
+    can = _leads_to(T, exits > 0)  # states from which failure is reachable
     forever = _leads_to(T, ~can)
     finite = ~forever
     m = np.full(N, np.inf)

@@ -566,23 +566,16 @@ def _slope_column(model, base, values):
     """Index of the slope ``gamma`` in the kernel parameter vector, if the vector holds
     it verbatim and nothing else in it depends on it (probed at the column's two
     extremes, which ``with_params`` also validates: the slope's valid set is the
-    interval ``(-pi/2, pi/2)``, so every value between them is valid too); else None."""
-    lo, hi = float(values.min()), float(values.max())
-    found = None
-    for v in {lo, hi}:
+    interval ``(-pi/2, pi/2)``, so every value between them is valid too); else None.
+    A column of the model's own slope needs no index: its rows are ``base``."""
+    found = set()
+    for v in {float(values.min()), float(values.max())}:
         p = np.asarray(model.with_params(gamma=v).p, float)
         diff = np.flatnonzero(p != base)
         if diff.size > 1 or (diff.size == 1 and p[diff[0]] != v):
             return None
-        if diff.size == 1:
-            if found is not None and found != diff[0]:
-                return None
-            found = int(diff[0])
-    if found is None:  # both extremes equal the model's slope: locate it by a probe
-        p = np.asarray(model.with_params(gamma=0.5 * lo + 0.25).p, float)
-        diff = np.flatnonzero(p != base)
-        found = int(diff[0]) if diff.size == 1 and p[diff[0]] == 0.5 * lo + 0.25 else None
-    return found
+        found.update(diff.tolist())
+    return found.pop() if len(found) == 1 else (-1 if not found else None)
 
 
 def _param_rows(model, base, params, N):
@@ -597,7 +590,8 @@ def _param_rows(model, base, params, N):
         j = _slope_column(model, np.asarray(base, float), cols["gamma"])
         if j is not None:
             rows = np.tile(np.asarray(base, float), (N, 1))
-            rows[:, j] = cols["gamma"]
+            if j >= 0:
+                rows[:, j] = cols["gamma"]
             return rows
     rows = np.empty((N, base.size))
     seen = {}  # rows of repeated values (a discrete terrain's few slopes) are built once

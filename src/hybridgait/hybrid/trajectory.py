@@ -136,8 +136,6 @@ class Trajectory:
         returned (in Jupyter, ``hybridgait.plotting.inline(anim)`` shows it as a
         player).
         """
-        import matplotlib.pyplot as plt
-
         from ..plotting.animation import animate, save_animation
 
         if self.model is None:
@@ -146,7 +144,4 @@ class Trajectory:
         anim = animate(self.model, self, fps=fps, **kwargs)
         if path is None:
             return anim
-        try:
-            return save_animation(anim, path, fps=fps, dpi=dpi)
-        finally:
-            plt.close(anim._fig)
+        return save_animation(anim, path, fps=fps, dpi=dpi, close=True)

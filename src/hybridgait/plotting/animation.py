@@ -368,10 +368,9 @@ def _player_html(spec, fps, dpi):
         buf = io.BytesIO()
         im.save(buf, format="png")
         encoded.append(base64.b64encode(buf.getvalue()).decode("ascii"))
-    html = _PLAYER.format(uid="{uid}", first=encoded[0], last=len(encoded) - 1, n=len(encoded),
+    return _PLAYER.format(uid=_UID, first=encoded[0], last=len(encoded) - 1, n=len(encoded),
                           frames=",".join(f'"{e}"' for e in encoded),
                           interval=max(1, int(round(1000 / fps))))
-    return html.replace("{", "{{").replace("}", "}}").replace("{{uid}}", "{uid}")
 
 
 def ffmpeg_available() -> bool:
@@ -379,50 +378,57 @@ def ffmpeg_available() -> bool:
     return shutil.which("ffmpeg") is not None and mpl_animation.writers.is_available("ffmpeg")
 
 
-def save_animation(anim, path, *, fps=None, dpi=80):
+def save_animation(anim, path, *, fps=None, dpi=80, close=False):
     """Write ``anim`` to ``path``: ``.gif`` (Pillow) or ``.mp4`` (ffmpeg).
 
-    Returns the path.  Raises ``ValueError`` for another extension or an MP4
-    without ffmpeg (install ffmpeg, or write a GIF).
+    Returns the path.  With ``close`` the animation's figure is closed afterwards (a
+    script or notebook that only wanted the file then shows no stray frame).  Raises
+    ``ValueError`` for another extension or an MP4 without ffmpeg (install ffmpeg, or
+    write a GIF).
     """
     from pathlib import Path
 
     path = Path(path)
     fps = fps or getattr(anim, "hybridgait_fps", 30)
     suffix = path.suffix.lower()
-    spec = getattr(anim, "hybridgait_frames", None)
-    if suffix == ".gif" and spec is not None:
-        path.parent.mkdir(parents=True, exist_ok=True)
-        _write_gif(spec, path, fps, dpi)
-        return path
-    if suffix == ".gif":
-        writer = mpl_animation.PillowWriter(fps=fps)
-    elif suffix == ".mp4":
-        if not ffmpeg_available():
-            raise ValueError("writing MP4 needs ffmpeg on the PATH; install it or write a .gif")
-        writer = mpl_animation.FFMpegWriter(fps=fps)
-    else:
+    if suffix not in (".gif", ".mp4"):
         raise ValueError(f"animation path must end in .gif or .mp4, got {str(path)!r}")
+    if suffix == ".mp4" and not ffmpeg_available():
+        raise ValueError("writing MP4 needs ffmpeg on the PATH; install it or write a .gif")
+    spec = getattr(anim, "hybridgait_frames", None)
     path.parent.mkdir(parents=True, exist_ok=True)
-    anim.save(str(path), writer=writer, dpi=dpi)
+    try:
+        if suffix == ".gif" and spec is not None:
+            _write_gif(spec, path, fps, dpi)
+        else:
+            writer = (mpl_animation.PillowWriter(fps=fps) if suffix == ".gif"
+                      else mpl_animation.FFMpegWriter(fps=fps))
+            anim.save(str(path), writer=writer, dpi=dpi)
+    finally:
+        if close:
+            plt.close(anim._fig)
     return path
+
+
+#: Stands for the player's element ids in its HTML until it is displayed.
+_UID = "hgplayer-uid"
 
 
 class _Inline:
     """HTML/JavaScript player of an animation, shown by Jupyter through ``_repr_html_``.
 
-    ``template`` holds ``{uid}`` where the player's element ids go: every display
-    gets fresh ids, so the same object shown twice gives two independent players."""
+    The library's player gets fresh element ids on every display (``_UID`` replaced),
+    so the same object shown twice gives two independent players."""
 
-    def __init__(self, html, template=None):
-        self.html, self.template = html, template
+    def __init__(self, html):
+        self.html = html
 
     def _repr_html_(self):
-        if self.template is None:
+        if _UID not in self.html:
             return self.html
         import uuid
 
-        return self.template.format(uid="hgplayer" + uuid.uuid4().hex[:12])
+        return self.html.replace(_UID, "hgplayer" + uuid.uuid4().hex[:12])
 
     def __repr__(self):
         return f"<inline animation, {len(self.html)} characters of HTML>"
@@ -442,11 +448,8 @@ def inline(anim, *, close=True, dpi=None):
     """
     spec = getattr(anim, "hybridgait_frames", None)
     fps = getattr(anim, "hybridgait_fps", None)
-    if spec is not None:
-        template = _player_html(spec, fps or 30, dpi or spec.fig.dpi)
-        out = _Inline(template.format(uid="hgplayer"), template)
-    else:
-        out = _Inline(anim.to_jshtml(fps=fps))
+    out = _Inline(_player_html(spec, fps or 30, dpi or spec.fig.dpi) if spec is not None
+                  else anim.to_jshtml(fps=fps))
     if close:
         plt.close(anim._fig)
     return out

@@ -44,12 +44,10 @@ def save_trajectory_figure(traj, path, *, time_unit="s"):
 
 def save_trajectory_animation(model, traj, path, *, fps=25, speed=1.0):
     """Stick-figure animation of a trajectory, GIF (Pillow) or MP4 (ffmpeg)."""
-    plt = _pyplot()
+    _pyplot()
     from .animation import animate, save_animation
 
-    anim = animate(model, traj, fps=fps, speed=speed)
-    save_animation(anim, path)
-    plt.close(anim._fig)
+    save_animation(animate(model, traj, fps=fps, speed=speed), path, close=True)
 
 
 def save_branch_figure(branch, path, *, measure="step_time"):
