@@ -5,12 +5,13 @@ Every step of the compass gait of Goswami et al. (1996) lands on one of seven ra
 distribution around 3 degrees).  ``markov_mfpt`` builds the Markov chain of Byl and
 Tedrake (2009) on the mesh that follows the reachable set and gives the mean
 first-passage time (steps before a fall) from one sparse solve; Monte Carlo on the same
-ramps (``first_passage(..., terrain=...)``) checks it.  The figure shows the chain's
-convergence in the mesh radius (barycentric interpolation rises towards Monte Carlo
-from below as the radius shrinks; the nearest-point chain is closer at equal cost),
-and that rarer falls need finer meshes: check the radius before quoting a number.
-Writes examples/output/terrain_markov_chain.png.  [slow-example] About 3 min with the
-``fast`` extra (numba); without it, a coarser mesh and fewer walkers, about 30 min.
+ramps (``first_passage(..., terrain=...)``) checks it.  The figure compares a uniform
+mesh with the default goal-oriented refinement (ten rounds from radius 0.5) and with
+four more rounds: the uniform mesh falls short of Monte Carlo, more so the rarer the
+falls; the refined chain reaches it, and its ``history`` shows whether the MFPT has
+stopped changing.  Check that before quoting a number.
+Writes examples/output/terrain_markov_chain.png.  [slow-example] About 4 min with the
+``fast`` extra (numba); without it, coarser meshes and fewer walkers, about 30 min.
 """
 from pathlib import Path
 
@@ -33,24 +34,29 @@ def main():
     cycle = hg.find_limit_cycle(model)
     backend = "fast" if fast.available() else "scipy"
     if backend == "fast":
-        chains = [(0.3, "barycentric"), (0.2, "barycentric"), (0.2, "nearest")]
+        chains = {"uniform, radius 0.2": dict(radius=0.2, refine=0),
+                  "refined (default: radius 0.5, 10 rounds)": {},
+                  "refined, 14 rounds": dict(refine=14)}
         walkers = 200
     else:
         print("numba not installed: coarser meshes and 40 walkers on the scipy path, about 30 min",
               flush=True)
-        chains, walkers = [(0.6, "barycentric"), (0.4, "barycentric"), (0.4, "nearest")], 40
+        chains = {"uniform, radius 0.5": dict(radius=0.5, refine=0),
+                  "refined, radius 1, 6 rounds": dict(radius=1.0, refine=6)}
+        walkers = 40
     fig, ax = plt.subplots(figsize=(6.5, 4.2))
     results = {c: [] for c in chains}
     mc = []
     for sd in SIGMAS_DEG:
         terrain = DiscreteSlopes.gaussian(np.radians(sd), 7)
-        for radius, interp in chains:
-            r = markov_mfpt(model, cycle, terrain=terrain, radius=radius, interpolation=interp,
-                            backend=backend)
-            results[(radius, interp)].append(r.mfpt)
-            print(f"sigma {sd:.2f} deg, {interp} radius {radius}: MFPT {r.mfpt:.4g} steps "
-                  f"(metastable {r.metastable_mfpt:.4g}; {r.mesh_size} points)", flush=True)
-        expected = results[chains[-1]][-1]  # inf if no sequence of ramps makes it fall
+        for label, kwargs in chains.items():
+            r = markov_mfpt(model, cycle, terrain=terrain, backend=backend, **kwargs)
+            results[label].append(r.mfpt)
+            rounds = ", ".join(f"{h.mfpt:.4g}" for h in r.history[-3:])
+            print(f"sigma {sd:.2f} deg, {label}: MFPT {r.mfpt:.4g} steps "
+                  f"(metastable {r.metastable_mfpt:.4g}; {r.mesh_size} points; last rounds {rounds})",
+                  flush=True)
+        expected = results[label][-1]  # inf if no sequence of ramps makes it fall
         max_steps = int(40 * max(expected, 10)) if np.isfinite(expected) else 100_000
         fp = first_passage(model, cycle, terrain=terrain, walkers=walkers, max_steps=max_steps,
                            seed=1, backend=backend)
@@ -61,9 +67,8 @@ def main():
     m, lo, hi = map(np.array, zip(*mc))
     ax.errorbar(SIGMAS_DEG, m, yerr=[m - lo, hi - m], fmt="k^", capsize=3, zorder=3,
                 label=f"Monte Carlo ({walkers} walks), 95 %")
-    for (radius, interp), values in results.items():
-        ax.semilogy(SIGMAS_DEG, values, "o-" if interp == "barycentric" else "s--", ms=4,
-                    label=f"chain, {interp}, radius {radius} sd")
+    for (label, values), style in zip(results.items(), ("s--", "o-", "d:")):
+        ax.semilogy(SIGMAS_DEG, values, style, ms=4, label=f"chain, {label}")
     ax.set(xlabel="slope standard deviation (deg)", ylabel="mean first-passage time (steps)",
            yscale="log", title="Compass gait on 7 ramps around 3 deg")
     ax.legend(fontsize=8)

@@ -224,16 +224,18 @@ def test_terrain_chain_matches_the_api(tmp_path):
     from hybridgait.analysis import DiscreteSlopes, first_passage, markov_mfpt
 
     rc, out, err = run("terrain", "rimless", "--sigma", "0.012", "--walkers", "4", "--max-steps", "50",
-                       "--chain", "5", "--radius", "0.05", "--interpolation", "nearest",
-                       "--no-progress", "--save", tmp_path / "t.npz", "--json")
+                       "--chain", "5", "--radius", "0.05", "--refine", "3", "--interpolation",
+                       "nearest", "--no-progress", "--save", tmp_path / "t.npz", "--json")
     assert rc == 0, err
     doc = json.loads(out)["markov_chain"]
     model = hg.RimlessWheel()
     cycle = hg.find_limit_cycle(model)
     terrain = DiscreteSlopes.gaussian(0.012, 5)
-    ref = markov_mfpt(model, cycle, terrain=terrain, radius=0.05, interpolation="nearest")
+    ref = markov_mfpt(model, cycle, terrain=terrain, radius=0.05, refine=3, interpolation="nearest")
     assert doc["mfpt"] == pytest.approx(ref.mfpt, rel=1e-9)
     assert (doc["mesh_size"], doc["ramps"], doc["interpolation"]) == (ref.mesh_size, 5, "nearest")
+    assert doc["refinements"] == ref.refinements == len(doc["history"]) - 1
+    assert [h["points"] for h in doc["history"]] == [h.points for h in ref.history]
     saved = hg.load(tmp_path / "t.npz")
     assert saved["markov_chain"].mfpt == pytest.approx(ref.mfpt, rel=1e-9)
     # Monte Carlo walked the same five ramps as the chain, for a like-for-like comparison.
@@ -242,6 +244,8 @@ def test_terrain_chain_matches_the_api(tmp_path):
     np.testing.assert_array_equal(saved["first_passage"].steps, mc.steps)
     for bad, msg in [(["--chain", "1"], "--chain must be a number of ramps >= 2"),
                      (["--radius", "0.1"], "give --chain RAMPS too"),
+                     (["--refine", "2"], "give --chain RAMPS too"),
+                     (["--chain", "3", "--refine", "-1"], "--refine must be"),
                      (["--chain", "3", "--radius", "-1"], "--radius must be"),
                      (["--chain", "3", "--interpolation", "cubic"], "invalid choice")]:
         rc, out, err = run("terrain", "rimless", "--sigma", "0.012", *bad)

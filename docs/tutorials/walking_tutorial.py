@@ -167,7 +167,8 @@ fig.savefig(OUT / "tutorial_kneed.png", dpi=90)
 # brings it down in a few steps (see the [terrain page](../terrain.md)).  For
 # falls too rare to count, `markov_mfpt` computes the mean first-passage time from
 # the Markov chain of Byl and Tedrake on the reachable states
-# (`examples/terrain_markov_chain.py` takes the compass gait to 1e5 steps).
+# (`examples/terrain_markov_chain.py` checks it against Monte Carlo on the compass
+# gait up to about 8000 steps).
 
 # %%
 from hybridgait.analysis import first_passage, gait_sensitivity  # noqa: E402

@@ -474,10 +474,13 @@ def cmd_terrain(args, extra):
     _check_out(args.save, _RESULT_SUFFIXES, "--save")
     if args.chain is not None and args.chain < 2:
         raise CliError(f"--chain must be a number of ramps >= 2, got {args.chain}")
-    if args.chain is None and (args.radius is not None or args.interpolation is not None):
-        raise CliError("--radius and --interpolation set the Markov chain: give --chain RAMPS too")
+    if args.chain is None and (args.radius is not None or args.interpolation is not None
+                               or args.refine is not None):
+        raise CliError("--radius, --refine and --interpolation set the Markov chain: give --chain RAMPS too")
     if args.radius is not None and not (math.isfinite(args.radius) and args.radius > 0):
         raise CliError(f"--radius must be a number > 0 (standard deviations), got {args.radius}")
+    if args.refine is not None and args.refine < 0:
+        raise CliError(f"--refine must be a number of rounds >= 0, got {args.refine}")
     if not (math.isfinite(args.sigma) and args.sigma > 0):
         raise CliError(f"--sigma must be a number > 0 (rad), got {args.sigma}")
     model = build_model(args.model, extra)
@@ -506,7 +509,7 @@ def cmd_terrain(args, extra):
     if terrain is not None:
         from .analysis.markov import markov_mfpt
 
-        chain = markov_mfpt(model, cycle, terrain=terrain, radius=args.radius,
+        chain = markov_mfpt(model, cycle, terrain=terrain, radius=args.radius, refine=args.refine,
                             interpolation=args.interpolation or "barycentric", tol=tol,
                             backend=args.backend, progress=not args.no_progress)
     if args.save:
@@ -525,6 +528,10 @@ def cmd_terrain(args, extra):
         payload["markov_chain"] = {"ramps": args.chain, "mfpt": _num(chain.mfpt),
                                    "metastable_mfpt": _num(chain.metastable_mfpt),
                                    "mesh_size": chain.mesh_size, "radius": chain.radius,
+                                   "refinements": chain.refinements,
+                                   "history": [{"points": h.points, "mfpt": _num(h.mfpt),
+                                                "metastable_mfpt": _num(h.metastable_mfpt)}
+                                               for h in chain.history],
                                    "interpolation": chain.interpolation, "complete": chain.complete,
                                    "leave_share": chain.leave_share, "maps": chain.maps,
                                    "solve_error": chain.solve_error}
@@ -639,8 +646,11 @@ def _parser():
                          "of SIGMA instead of Gaussian slopes, and add the Markov-chain MFPT of "
                          "Byl and Tedrake on them (reachable-set mesh)")
     sp.add_argument("--radius", type=float, default=None,
-                    help="--chain mesh spacing in linear stationary standard deviations "
-                         "(default 0.2, 0.005 on a 1-D section)")
+                    help="--chain base mesh spacing in linear stationary standard deviations "
+                         "(default 0.5, 0.05 on a 1-D section)")
+    sp.add_argument("--refine", type=int, default=None, metavar="ROUNDS",
+                    help="--chain rounds of goal-oriented mesh refinement (default 10; 0: a "
+                         "uniform mesh at --radius)")
     sp.add_argument("--interpolation", choices=("barycentric", "nearest"), default=None,
                     help="--chain transition weights (default barycentric)")
     sp.add_argument("--no-progress", action="store_true", dest="no_progress",

@@ -188,28 +188,19 @@ def _whitened(model, cycle, terrain):
 @pytest.fixture(scope="module")
 def compass_chain(compass, compass_cycle):
     return markov_mfpt(compass, compass_cycle, terrain=COMPASS_TERRAIN, mesh="reachable", radius=1.0,
-                       backend=_backend())
+                       refine=0, backend=_backend())
 
 
-def test_reachable_mesh_is_spaced_and_covers_every_image(compass, compass_cycle, compass_chain):
-    # Byl and Tedrake's mesh: it starts at the gait, no two points are within
-    # ``radius`` of each other, and the image of every mesh point, from every last ramp
-    # on every next ramp, is within ``radius`` of a mesh point.  The images are
-    # recomputed here with the public terrain step, independently of the chain.
-    from scipy.spatial.distance import pdist
-
+def _check_images_are_covered(r, m, cycle, white, radius, seed):
+    """The image of sampled mesh states, from every last ramp on every next ramp,
+    recomputed with the public terrain step, is within ``radius`` of a mesh point, and
+    the chain's failure probabilities are the direct steps'."""
     from hybridgait.analysis import terrain_step
 
-    r, m = compass_chain, compass
-    white = _whitened(m, compass_cycle, COMPASS_TERRAIN)
     W = white(r.points)
-    assert r.mesh_kind == "reachable" and r.complete and r.grid == ()
-    np.testing.assert_array_equal(r.points[0], m.hybrid.section.reduce(compass_cycle.state))
-    assert 50 < len(r.points) < 1000 and r.expected_steps.shape == (7, len(r.points))
-    assert pdist(W).min() > 1.0
     dev, prob = np.asarray(COMPASS_TERRAIN.deviations), np.asarray(COMPASS_TERRAIN.probabilities)
     sec = [m.with_params(gamma=m.gamma + v).hybrid.section for v in dev]
-    rng = np.random.default_rng(3)
+    rng = np.random.default_rng(seed)
     for p in rng.choice(len(r.points), size=12, replace=False):
         for j in rng.choice(7, size=2, replace=False):
             s = m.on_ramp(sec[j].lift(r.points[p]), -dev[j])  # nominal frame
@@ -220,8 +211,25 @@ def test_reachable_mesh_is_spaced_and_covers_every_image(compass, compass_cycle,
                     fails += prob[i]
                     continue
                 z = sec[i].reduce(m.on_ramp(step.state, dev[i]))
-                assert np.min(np.linalg.norm(W - white(z), axis=1)) <= 1.0 + 1e-9
+                assert np.min(np.linalg.norm(W - white(z), axis=1)) <= radius * (1 + 1e-9)
             assert r.fail_probability[j, p] == pytest.approx(fails, abs=1e-12)
+
+
+def test_reachable_mesh_is_spaced_and_covers_every_image(compass, compass_cycle, compass_chain):
+    # Byl and Tedrake's mesh: it starts at the gait, no two points are within
+    # ``radius`` of each other, and the image of every mesh point, from every last ramp
+    # on every next ramp, is within ``radius`` of a mesh point.  The images are
+    # recomputed here with the public terrain step, independently of the chain.
+    from scipy.spatial.distance import pdist
+
+    r, m = compass_chain, compass
+    white = _whitened(m, compass_cycle, COMPASS_TERRAIN)
+    W = white(r.points)
+    assert r.mesh_kind == "reachable" and r.complete and r.grid == ()
+    np.testing.assert_array_equal(r.points[0], m.hybrid.section.reduce(compass_cycle.state))
+    assert 50 < len(r.points) < 1000 and r.expected_steps.shape == (7, len(r.points))
+    assert pdist(W).min() > 1.0
+    _check_images_are_covered(r, m, compass_cycle, white, radius=1.0, seed=3)
     assert r.leave_share == 0.0 and r.failed_maps == 0
     assert r.maps == 49 * len(r.points) + 7
     assert "reachable" in repr(r) and "reachable points" in r._repr_html_()
@@ -231,9 +239,9 @@ def test_reachable_mesh_rises_towards_monte_carlo(compass, compass_cycle, compas
     # The compass gait's 3-D section (docs/terrain.md, where a 25^3 grid gives 24
     # steps against about 51 by Monte Carlo): the reachable-set mesh is within 20 %
     # of a 1000-walker Monte Carlo at 800 points and rises towards it as its radius
-    # shrinks from 1 to 0.5.
+    # shrinks from 1 to 0.5 (uniform meshes, not refined).
     fine = markov_mfpt(compass, compass_cycle, terrain=COMPASS_TERRAIN, mesh="reachable", radius=0.5,
-                       backend=_backend())
+                       refine=0, backend=_backend())
     mc = first_passage(compass, compass_cycle, terrain=COMPASS_TERRAIN, walkers=1000,
                        max_steps=3000, seed=1, backend=_backend())
     lo, hi = mc.mfpt_interval(0.99)
@@ -242,10 +250,54 @@ def test_reachable_mesh_rises_towards_monte_carlo(compass, compass_cycle, compas
     assert 500 < len(fine.points) < 1200 and fine.complete
     # All of an image's probability to its nearest point: on this mesh already within
     # Monte Carlo's 99 % interval (it is not monotone in the radius, docs/terrain.md).
-    near = markov_mfpt(compass, compass_cycle, terrain=COMPASS_TERRAIN, radius=0.5,
+    near = markov_mfpt(compass, compass_cycle, terrain=COMPASS_TERRAIN, radius=0.5, refine=0,
                        interpolation="nearest", backend=_backend())
     np.testing.assert_array_equal(near.points, fine.points)  # the same mesh
     assert lo < near.mfpt < hi and near.interpolation == "nearest" and "nearest" in repr(near)
+
+
+def test_refinement_extends_the_mesh_and_keeps_its_guarantees(compass, compass_cycle, compass_chain):
+    # Goal-oriented refinement adds points to the base mesh (it keeps every base point,
+    # in order, and its round 0 is the unrefined chain), keeps every image within the
+    # base radius of a point, and never puts two points closer than the finest
+    # spacing it used; ``history`` records every round.
+    from scipy.spatial.distance import pdist
+
+    base, m = compass_chain, compass
+    r = markov_mfpt(m, compass_cycle, terrain=COMPASS_TERRAIN, radius=1.0, refine=4, backend=_backend())
+    np.testing.assert_array_equal(r.points[: len(base.points)], base.points)
+    assert r.refinements == 4 and len(r.history) == 5 and r.complete
+    assert r.history[0].mfpt == pytest.approx(base.mfpt, rel=1e-12)
+    assert r.history[0].points == len(base.points) and r.history[0].spacing == 1.0
+    assert all(a.points < b.points and a.maps < b.maps and a.spacing > b.spacing
+               for a, b in zip(r.history, r.history[1:]))
+    last = r.history[-1]
+    assert (last.points, last.maps, last.mfpt, last.metastable_mfpt) == (len(r.points), r.maps, r.mfpt,
+                                                                         r.metastable_mfpt)
+    assert r.maps == 49 * len(r.points) + 7  # every point mapped once, the gait's first step once
+    white = _whitened(m, compass_cycle, COMPASS_TERRAIN)
+    assert pdist(white(r.points)).min() > last.spacing
+    _check_images_are_covered(r, m, compass_cycle, white, radius=1.0, seed=5)
+    assert "4 refinements" in repr(r) and "4 refinements" in r._repr_html_()
+
+
+def test_refinement_reaches_monte_carlo_where_the_uniform_mesh_does_not(compass, compass_cycle):
+    # From the same base mesh (radius 0.5, 800 points, 41.6 steps, below a 1000-walker
+    # Monte Carlo's 99 % interval), six rounds of refinement (about 3000 points, fewer
+    # than the uniform mesh at radius 0.3, which gives 47 steps: docs/terrain.md) land
+    # inside it, rising round by round.
+    base = markov_mfpt(compass, compass_cycle, terrain=COMPASS_TERRAIN, radius=0.5, refine=0,
+                       backend=_backend())
+    r = markov_mfpt(compass, compass_cycle, terrain=COMPASS_TERRAIN, radius=0.5, refine=6,
+                    backend=_backend())
+    mc = first_passage(compass, compass_cycle, terrain=COMPASS_TERRAIN, walkers=1000,
+                       max_steps=3000, seed=1, backend=_backend())
+    lo, hi = mc.mfpt_interval(0.99)
+    assert base.mfpt < lo < r.mfpt < hi
+    assert len(r.points) < 3114
+    rounds = [h.mfpt for h in r.history]
+    assert rounds[0] == pytest.approx(base.mfpt, rel=1e-12) and rounds[-1] == r.mfpt
+    assert all(b > a for a, b in zip(rounds, rounds[1:]))
 
 
 @pytest.mark.slow
@@ -254,24 +306,37 @@ def test_reachable_mesh_reaches_the_monte_carlo_mfpt(compass, compass_cycle):
     # Monte Carlo of 20 000 walkers (2 % at 95 %), from below.
     backend = _backend()
     coarse = markov_mfpt(compass, compass_cycle, terrain=COMPASS_TERRAIN, mesh="reachable",
-                         radius=0.3, backend=backend)
+                         radius=0.3, refine=0, backend=backend)
     fine = markov_mfpt(compass, compass_cycle, terrain=COMPASS_TERRAIN, mesh="reachable",
-                       radius=0.2, backend=backend)
+                       radius=0.2, refine=0, backend=backend)
     mc = first_passage(compass, compass_cycle, terrain=COMPASS_TERRAIN, walkers=20_000,
                        max_steps=3000, seed=1, backend=backend)
     assert coarse.mfpt < fine.mfpt < mc.mfpt_interval(0.99)[1]
     assert fine.mfpt == pytest.approx(mc.mfpt, rel=0.05)
+    # The default (radius 0.5, ten rounds of refinement, about 8 500 points): within
+    # the Monte Carlo's 99 % interval and 1.5 % of its estimate.
+    refined = markov_mfpt(compass, compass_cycle, terrain=COMPASS_TERRAIN, backend=backend)
+    lo, hi = mc.mfpt_interval(0.99)
+    assert lo < refined.mfpt < hi and refined.mfpt == pytest.approx(mc.mfpt, rel=0.015)
+    assert refined.mesh_size < fine.mesh_size
 
 
 def test_reachable_mesh_on_a_1d_section_matches_the_closed_form(wheel):
     # On the rimless wheel's 1-D section the reachable-set mesh interpolates linearly
-    # between neighbours; at its default radius there, 0.005 sd (about 900 points), it
-    # is within 1 % of the closed-form Monte Carlo, as the 1600-point grid is.
+    # between neighbours.  By default (radius 0.05 sd, ten rounds of refinement, about
+    # 800 points) it is within 1 % of the closed-form Monte Carlo, as the 1600-point
+    # grid is, and so is the nearest-point chain (its refinement marks by the
+    # interpolation's indicator on its own expected steps, so its mesh differs).
     m, cycle = wheel
+    ref = closed_form_mfpt(m, abs(cycle.state[1]), TERRAIN)
     r = markov_mfpt(m, cycle, terrain=TERRAIN, backend=_backend())
-    assert r.mesh_kind == "reachable" and r.radius == 0.005 and 700 < len(r.points) < 1100
-    assert r.mfpt == pytest.approx(closed_form_mfpt(m, abs(cycle.state[1]), TERRAIN), rel=0.01)
+    assert r.mesh_kind == "reachable" and r.radius == 0.05 and r.refinements == 10
+    assert 400 < len(r.points) < 2000
+    assert r.mfpt == pytest.approx(ref, rel=0.01)
     assert r.complete and r.leave_share == 0.0 and np.isclose(r.quasi_stationary.sum(), 1.0)
+    assert r.history[0].mfpt != pytest.approx(ref, rel=0.01)  # the base mesh alone is not
+    near = markov_mfpt(m, cycle, terrain=TERRAIN, interpolation="nearest", backend=_backend())
+    assert near.mfpt == pytest.approx(ref, rel=0.01) and "10 refinements" in repr(near)
 
 
 def test_a_capped_reachable_mesh_says_so(compass, compass_cycle):
@@ -281,7 +346,7 @@ def test_a_capped_reachable_mesh_says_so(compass, compass_cycle):
     from hybridgait.analysis import terrain_step
 
     m = compass
-    r = markov_mfpt(m, compass_cycle, terrain=COMPASS_TERRAIN, radius=0.5, max_points=300,
+    r = markov_mfpt(m, compass_cycle, terrain=COMPASS_TERRAIN, radius=0.5, refine=0, max_points=300,
                     backend=_backend())
     assert len(r.points) == 300 and not r.complete and "incomplete" in repr(r)
     assert 0.0 < r.leave_share < 1.0
@@ -313,10 +378,15 @@ def test_reachable_mesh_rejects_bad_input(wheel):
         markov_mfpt(m, cycle, terrain=TERRAIN, span=[0.1])  # the default mesh is "reachable"
     with pytest.raises(ValueError, match="mesh must be 'reachable', an integer >= 2"):
         markov_mfpt(m, cycle, terrain=TERRAIN, mesh="adaptive")
-    with pytest.raises(ValueError, match="radius and max_points set the reachable-set mesh"):
-        markov_mfpt(m, cycle, terrain=TERRAIN, mesh=50, radius=0.5)
-    with pytest.raises(ValueError, match="radius and max_points set the reachable-set mesh"):
-        markov_mfpt(m, cycle, terrain=TERRAIN, mesh=50, max_points=3)
+    for kw in ({"radius": 0.5}, {"max_points": 3}, {"refine": 2}):
+        with pytest.raises(ValueError, match="radius, refine and max_points set the reachable-set mesh"):
+            markov_mfpt(m, cycle, terrain=TERRAIN, mesh=50, **kw)
+    for bad in (-1, 1.5, True, "3"):
+        with pytest.raises(ValueError, match="refine must be an integer >= 0"):
+            markov_mfpt(m, cycle, terrain=TERRAIN, refine=bad)
+    for bad in (0, 1.5, math.nan, True):
+        with pytest.raises(ValueError, match=r"refine_fraction must be a number in \(0, 1\]"):
+            markov_mfpt(m, cycle, terrain=TERRAIN, refine_fraction=bad)
     with pytest.warns(UserWarning, match="only 1 points"):
         r = markov_mfpt(m, cycle, terrain=TERRAIN, radius=1000.0)
     assert r.mesh_size == 1
@@ -361,6 +431,7 @@ def test_reachable_chain_round_trips_on_disk(wheel, tmp_path):
     hg.save(r, tmp_path / "chain.json")
     back = hg.load(tmp_path / "chain.json")
     assert back.mesh_kind == "reachable" and back.radius == 0.1 and back.mfpt == r.mfpt
+    assert back.history == r.history and back.refinements == 10
     np.testing.assert_array_equal(back.points, r.points)
     assert back.mesh_size == r.mesh_size == len(r.points)
 

@@ -12,4 +12,4 @@ from .sweep import closed_loop_guess, default_executor, sweep  # noqa: F401
 from .terrain import (DiscreteSlopes, FirstPassage, GaitSensitivity, TerrainWalk,  # noqa: F401
                       first_passage, gait_sensitivity, gait_sensitivity_norm, terrain_step,
                       walk_terrain)
-from .markov import MarkovMFPT, markov_mfpt  # noqa: F401
+from .markov import MarkovMFPT, MeshRound, markov_mfpt  # noqa: F401

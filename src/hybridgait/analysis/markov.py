@@ -36,6 +36,22 @@ Meshes
     the walker goes, so the resolution is spent there; on the compass gait's 3-D
     section it converges where the rectangular mesh does not (``docs/terrain.md``).
 
+Refinement
+    A uniform spacing spends most points where the MFPT does not depend on them.  The
+    reachable-set mesh is refined towards the one number asked for, the MFPT from the
+    gait (a dual-weighted, goal-oriented indicator): each image ``z'`` of a state
+    ``s`` on ramp ``i`` is scored ``v_s p_i e(z')``, with ``v`` the expected visits to
+    each state before failure from the gait (the adjoint solve ``(I - T)' v = e0``)
+    and ``e`` the spread of the expected steps ``m`` over the corners of ``z'``'s
+    simplex about their interpolant.  The score is large where the walker often goes
+    and ``m`` changes sharply: at the boundary of the states that fall, whose
+    smearing makes the interpolated chain underestimate the MFPT.  The images holding
+    ``refine_fraction`` of the total are added as mesh points where they are farther
+    than the round's spacing from every point (the spacing shrinks by ``2^(-1/d)``
+    each round, so the density of points doubles where the mesh is refined), and the
+    mesh is closed again at ``radius``.  Every image stays within ``radius`` of a
+    point.  ``MarkovMFPT.history`` holds the MFPT of every round.
+
 Results
     Expected steps to failure ``m`` from every mesh state solve ``(I - T) m = 1``
     (steps attempted, the failing one included, as :attr:`FirstPassage.mfpt` counts
@@ -46,8 +62,8 @@ Results
 
 Accuracy
     The chain is exact for the discretized terrain up to the mesh interpolation;
-    refine ``mesh`` (or ``radius``) until the MFPT stops changing, and keep
-    ``leave_share`` small.  It uses ``len(terrain.deviations)**2`` step maps per mesh
+    refine (more ``refine`` rounds, a finer ``mesh``) until the MFPT stops changing
+    (``MarkovMFPT.history``), and keep ``leave_share`` small.  It uses ``len(terrain.deviations)**2`` step maps per mesh
     point.
 """
 from __future__ import annotations
@@ -63,7 +79,31 @@ from ..hybrid.tolerances import DEFAULT_TOLERANCES
 from .step_map import step_map
 from .terrain import DiscreteSlopes, _check_count, _check_cycle_model, _check_model, gait_sensitivity
 
-__all__ = ["MarkovMFPT", "markov_mfpt"]
+__all__ = ["MarkovMFPT", "MeshRound", "markov_mfpt"]
+
+
+@dataclass(frozen=True)
+class MeshRound:
+    """One mesh of a :func:`markov_mfpt` run: the base mesh (round 0) or a refinement.
+
+    Attributes
+    ----------
+    points : int
+        Mesh points.
+    maps : int
+        Step maps computed so far (cumulative).
+    mfpt, metastable_mfpt : float
+        The chain's MFPT from the gait and from its quasi-stationary distribution, steps.
+    spacing : float
+        Spacing of the points this round added where it refined, in linear stationary
+        standard deviations (the base ``radius`` in round 0; NaN on a rectangular mesh).
+    """
+
+    points: int
+    maps: int
+    mfpt: float
+    metastable_mfpt: float
+    spacing: float
 
 
 @dataclass(frozen=True)
@@ -113,6 +153,9 @@ class MarkovMFPT:
         Bound on the relative error of every finite ``expected_steps`` from the linear
         solve (the residual's largest entry; ``A^-1 >= 0``), the mesh's error apart.
         Rounding limits it to about ``1e-16 * max(expected_steps)``.
+    history : tuple of MeshRound
+        The MFPT on every mesh of the run, the base mesh first and the result's own
+        last: its convergence in the refinement.
     """
 
     mfpt: float
@@ -134,6 +177,12 @@ class MarkovMFPT:
     complete: bool = True
     interpolation: str = "barycentric"
     solve_error: float = 0.0
+    history: tuple = ()
+
+    @property
+    def refinements(self) -> int:
+        """Refinement rounds done (``len(history) - 1``)."""
+        return max(len(self.history) - 1, 0)
 
     @property
     def mesh_size(self) -> int:
@@ -144,6 +193,8 @@ class MarkovMFPT:
         if self.mesh_kind == "grid":
             return sep.join(f"{g.size} {n}" for g, n in zip(self.grid, self.section_names))
         text = f"{self.mesh_size} reachable points, radius {self.radius:g} sd"
+        if self.refinements:
+            text += f", {self.refinements} refinements"
         if self.interpolation == "nearest":
             text += ", nearest point"
         return text if self.complete else text + " (incomplete: max_points)"
@@ -168,6 +219,8 @@ class MarkovMFPT:
                 ("terrain std", self.terrain.std, "rad"),
                 ("mesh", self._mesh_text(" x "), ""), ("interpolation", self.interpolation, ""),
                 ("leave_share", self.leave_share, ""), ("solve_error", self.solve_error, "relative"),
+                *([("MFPT in the last rounds", ", ".join(f"{h.mfpt:.6g}" for h in self.history[-3:]),
+                    "steps")] if self.refinements else []),
                 ("maps", str(self.maps), ""), ("failed_maps", str(self.failed_maps), "")]
         name = type(self.model).__name__ if self.model is not None else "walker"
         return html_table(f"Markov-chain first passage of {name}", rows,
@@ -175,7 +228,9 @@ class MarkovMFPT:
 
     def __repr__(self):
         mesh = ("x".join(str(g.size) for g in self.grid) if self.mesh_kind == "grid"
-                else f"{self.mesh_size} reachable (radius {self.radius:g}{'' if self.complete else ', incomplete'})")
+                else f"{self.mesh_size} reachable (radius {self.radius:g}"
+                     f"{f', {self.refinements} refinements' if self.refinements else ''}"
+                     f"{'' if self.complete else ', incomplete'})")
         if self.interpolation == "nearest":
             mesh += ", nearest"
         return (f"MarkovMFPT(mfpt={self.mfpt:.6g} steps, metastable_mfpt={self.metastable_mfpt:.6g} steps, "
@@ -344,43 +399,143 @@ class _Scattered:
         return corners, weights, inside
 
 
-def _explore(chain, zs, whiten, radius, max_points, bar):
-    """The reachable-set mesh: its points (G, d), their images (ramps, ramps, G, d),
-    and whether every image is within ``radius`` of a point (not stopped at
-    ``max_points``)."""
+def _thin(cand, wc, radius, order, room):
+    """Greedy thinning in ``order``: keep a candidate, drop every other within ``radius``
+    of it, at most ``room`` kept; the kept indices and whether ``room`` stopped it."""
     from scipy.spatial import cKDTree
 
-    points = [np.asarray(zs, float)]
-    images = []
-    new = np.asarray(zs, float)[None]
+    ctree = cKDTree(wc)
+    dropped = np.zeros(len(cand), bool)
+    kept = []
+    for k in order:
+        if dropped[k]:
+            continue
+        if len(kept) >= room:
+            return kept, True
+        kept.append(k)
+        dropped[ctree.query_ball_point(wc[k], radius)] = True
+    return kept, False
+
+
+def _far(points, cand, whiten, spacing):
+    """The candidates (and their whitened coordinates) farther than ``spacing`` from
+    every point."""
+    from scipy.spatial import cKDTree
+
+    wc = whiten(cand)
+    dist, _ = cKDTree(whiten(points)).query(wc)
+    return cand[dist > spacing], wc[dist > spacing]
+
+
+def _explore(chain, seeds, whiten, radius, max_points, bar, points=None, images=None):
+    """The reachable-set mesh: its points (G, d), their images (ramps, ramps, G, d),
+    and whether every image is within ``radius`` of a point (not stopped at
+    ``max_points``).  It maps the ``seeds`` (new points) and closes the mesh from
+    there; ``points`` and ``images`` are an existing closed mesh to extend."""
+    d = seeds.shape[1]
+    points = list(np.empty((0, d)) if points is None else points)
+    images = [] if images is None else [images]
+    new = np.asarray(seeds, float)
     complete = True
     while len(new):
+        points.extend(new)
         img = chain.images(new)
         images.append(img)
         bar.update(len(new))
-        cand = img.transpose(2, 0, 1, 3).reshape(-1, zs.size)
+        cand = img.transpose(2, 0, 1, 3).reshape(-1, d)
         cand = cand[np.all(np.isfinite(cand), axis=1)]
         if not len(cand):
             break
-        wc = whiten(cand)
-        dist, _ = cKDTree(whiten(np.array(points))).query(wc)
-        cand, wc = cand[dist > radius], wc[dist > radius]
-        # Greedy thinning, nearest the gait first: keep a candidate, drop every other
-        # within ``radius`` of it.
-        ctree = cKDTree(wc)
-        dropped = np.zeros(len(cand), bool)
-        kept = []
-        for k in np.argsort(np.linalg.norm(wc, axis=1), kind="stable"):
-            if dropped[k]:
-                continue
-            if len(points) + len(kept) >= max_points:
-                complete = False
-                break
-            kept.append(k)
-            dropped[ctree.query_ball_point(wc[k], radius)] = True
+        cand, wc = _far(np.array(points), cand, whiten, radius)
+        # Nearest the gait first.
+        kept, capped = _thin(cand, wc, radius, np.argsort(np.linalg.norm(wc, axis=1), kind="stable"),
+                             max_points - len(points))
+        complete &= not capped
         new = cand[kept]
-        points.extend(new)
     return np.array(points), np.concatenate(images, axis=2), complete
+
+
+def _visits(T, e0, finite):
+    """Expected visits to every state before failure, starting from the distribution
+    ``e0``: ``(I - T)' v = e0`` on the states of finite expected time (0 elsewhere)."""
+    from scipy import sparse
+    from scipy.sparse.linalg import bicgstab, spsolve
+
+    v = np.zeros(T.shape[0])
+    if not finite.any():
+        return v
+    A = (sparse.identity(int(finite.sum()), format="csc") - T[finite][:, finite]).T.tocsc()
+    x, info = bicgstab(A, e0[finite], rtol=1e-8, atol=0.0, maxiter=2000)
+    if info != 0 or not np.all(np.isfinite(x)):
+        x = spsolve(A, e0[finite])
+    v[finite] = np.maximum(x, 0.0)
+    return v
+
+
+def _refinement_candidates(chain, images, m, v, bary, fraction):
+    """Images to add as mesh points, most important first, marked by a dual-weighted
+    indicator of the interpolation error in the gait's MFPT.
+
+    An image ``z'`` of state ``s`` on ramp ``i`` contributes ``v_s p_i e(z')``: the
+    expected visits to ``s`` from the gait, the ramp's probability, and the weighted
+    mean absolute deviation of the expected steps ``m`` at the corners of ``z'``'s
+    simplex from their interpolant (large across the boundary of the states that
+    fall); outside the mesh's hull, where an image goes to its nearest point, the mean
+    absolute difference of ``m`` between that point and its ``d`` nearest neighbours.
+    Returns the scored images, most important first, and how many of them hold
+    ``fraction`` of the total (Doerfler marking)."""
+    R, G, d = chain.ramps, images.shape[2], images.shape[3]
+    zs, score = [], []
+    for i in range(R):
+        Z = images[i].reshape(R * G, d)
+        corners, weights, inside = bary.locate(Z)
+        good = np.all(np.isfinite(Z), axis=1) & inside
+        mc = m[i * G + corners[good]]
+        w = weights[good]
+        with np.errstate(invalid="ignore"):
+            interp = np.sum(np.where(w > 0, w * mc, 0.0), axis=1)
+            e = np.sum(np.where(w > 0, w * np.abs(mc - interp[:, None]), 0.0), axis=1)
+            # Outside the hull an image goes to its nearest point: the spread of m over
+            # its d + 1 nearest points about that point's value.
+            out = np.flatnonzero(np.count_nonzero(w > 0, axis=1) == 1)
+            if out.size and G > d:
+                _, nb = bary.tree.query(bary.whiten(Z[good][out]), k=d + 1)
+                mn = m[i * G + nb]
+                e[out] = np.mean(np.abs(mn - mn[:, :1]), axis=1)
+        c = v[good] * chain.prob[i] * np.nan_to_num(e, nan=0.0, posinf=0.0)
+        zs.append(Z[good][c > 0])
+        score.append(c[c > 0])
+    zs, score = np.concatenate(zs), np.concatenate(score)
+    if not score.size:
+        return zs, 0
+    order = np.argsort(-score, kind="stable")
+    cum = np.cumsum(score[order])
+    return zs[order], int(np.searchsorted(cum, fraction * cum[-1])) + 1
+
+
+def _refined_points(chain, points, images, whiten, m, v, bary, fraction, radius, level, room):
+    """The points one refinement round adds, and its level: the marked images
+    (:func:`_refinement_candidates`) farther than ``radius * 2^(-level'/d)`` from every
+    point, thinned at that spacing, the most important first, at most ``room``; when
+    they are fewer than a quarter of the mesh's points, the next most important
+    images up to that many (so that a concentrated indicator does not refine one
+    spot alone).  ``level'`` is the first level past ``level`` (of the next eight) at
+    which any marked image is that far: where they are all closer, the mesh already
+    resolves them at that spacing."""
+    cand, marked = _refinement_candidates(chain, images, m, v, bary, fraction)
+    d = points.shape[1]
+    for nxt in range(level + 1, level + 9):
+        if not marked:
+            break
+        spacing = radius * 2.0 ** (-nxt / d)
+        far, wc = _far(points, cand[:marked], whiten, spacing)
+        if len(far):
+            kept, _ = _thin(far, wc, spacing, range(len(far)), room)
+            if len(kept) < len(points) // 4 and marked < len(cand):
+                far, wc = _far(points, cand, whiten, spacing)
+                kept, _ = _thin(far, wc, spacing, range(len(far)), min(room, len(points) // 4))
+            return far[kept], nxt
+    return cand[:0], level
 
 
 def _stationary_cov(model, cycle, terrain, zs, tol):
@@ -403,7 +558,8 @@ def _whitener(P, zs):
 
 
 def markov_mfpt(model, cycle, *, terrain, mesh="reachable", span=None, span_factor=10.0, radius=None,
-                max_points=None, interpolation="barycentric", tol=None, backend="scipy", workers=2, progress=False) -> MarkovMFPT:
+                refine=None, refine_fraction=0.5, max_points=None, interpolation="barycentric", tol=None,
+                backend="scipy", workers=2, progress=False) -> MarkovMFPT:
     """Mean first-passage time of ``cycle`` on ``terrain`` from the Markov chain on a
     mesh of the Poincaré section (module docstring).
 
@@ -424,16 +580,27 @@ def markov_mfpt(model, cycle, *, terrain, mesh="reachable", span=None, span_fact
         Default: ``span_factor`` times the linear stationary standard deviation of that
         coordinate under the terrain's spread (:func:`gait_sensitivity`).
     radius : float, optional
-        Reachable-set mesh: spacing in linear stationary standard deviations (> 0);
-        halving it multiplies the points by about ``2^d``.  Default: 0.2 on sections
-        of two or more coordinates (the compass gait's 3-D section is within 3 %
-        there: 10 000 points, 480 000 maps, 14 s on the fast backend and about 15 min
-        on the scipy path), 0.005 on a 1-D section
-        (about 900 points on the rimless wheel, within 0.2 %).  Halve it until the
-        MFPT stops changing.
+        Reachable-set mesh: its base spacing, in linear stationary standard deviations
+        (> 0): every image is within ``radius`` of a mesh point.  Halving it multiplies
+        the points by about ``2^d``.  Default: 0.5 on sections of two or more
+        coordinates, 0.05 on a 1-D section, then refined (``refine``).
+    refine : int, optional
+        Reachable-set mesh: rounds of goal-oriented refinement (>= 0; module
+        docstring).  Each round solves the chain, marks the images that carry
+        ``refine_fraction`` of an indicator of the MFPT's interpolation error, and adds
+        them as mesh points where they are farther than the round's spacing
+        (``radius * 2^(-k/d)`` in round ``k``) from every point, then closes the mesh
+        again at ``radius``.  Each round adds about 40 % points on the compass gait.
+        Default 10 (the compass gait at 0.26 degrees: 50.96 steps at 9 400 points, 14 s
+        on the fast backend, against 51.02 by Monte Carlo, where the unrefined mesh
+        needs 68 000 points for 50.80; the rimless wheel: 33.87 steps at 1 300 points
+        against 33.93).  ``history`` lists every round: refine until the MFPT stops
+        changing.  A rectangular mesh is not refined.
+    refine_fraction : float
+        Share of the error indicator marked in each refinement round, in (0, 1].
     max_points : int, optional
-        Reachable-set mesh: at most this many points (default 100 000; ``complete``
-        is False when it stops there).
+        Reachable-set mesh: at most this many points (default 100 000).  Refinement
+        stops there; ``complete`` is False when the closure stops there.
     interpolation : {"barycentric", "nearest"}
         How an image's probability goes to the mesh: interpolation weights
         (multilinear on a grid, barycentric on the reachable set; linear in 1-D), or
@@ -489,10 +656,15 @@ def markov_mfpt(model, cycle, *, terrain, mesh="reachable", span=None, span_fact
             raise ValueError("span sets a rectangular mesh's half-widths; mesh='reachable' takes radius")
         max_points = 100_000 if max_points is None else max_points
         if radius is None:
-            radius = 0.005 if d == 1 else 0.2
+            radius = 0.05 if d == 1 else 0.5
         if not (isinstance(radius, (int, float, np.integer, np.floating)) and not isinstance(radius, bool)
                 and math.isfinite(radius) and radius > 0):
             raise ValueError(f"radius must be a finite number > 0 (standard deviations), got {radius!r}")
+        refine = 10 if refine is None else refine
+        _check_count("refine", refine, low=0)
+        if not (isinstance(refine_fraction, (int, float, np.integer, np.floating))
+                and not isinstance(refine_fraction, bool) and 0 < refine_fraction <= 1):
+            raise ValueError(f"refine_fraction must be a number in (0, 1], got {refine_fraction!r}")
         _check_count("max_points", max_points)
         if not terrain.std > 0:
             raise ValueError("mesh='reachable' needs ramps of different slopes (its metric is the "
@@ -500,20 +672,19 @@ def markov_mfpt(model, cycle, *, terrain, mesh="reachable", span=None, span_fact
         whiten = _whitener(_stationary_cov(model, cycle, terrain, zs, tol), zs)
         bar = progress_bar(total=None, desc="Markov chain: reachable points", unit="point",
                            enabled=progress)
-        points, images, complete = _explore(chain, zs, whiten, float(radius), int(max_points), bar)
-        bar.close()
+        points, images, complete = _explore(chain, zs[None], whiten, float(radius), int(max_points), bar)
         if len(points) < 4 * (d + 1):
             import warnings
 
             warnings.warn(f"the reachable-set mesh has only {len(points)} points: radius {radius:g} is "
                           "coarse for this terrain's spread (halve it until the MFPT stops changing)",
                           stacklevel=2)
-        locator, grid, shape = (_Scattered(points, whiten, float(radius), interpolation, complete), (),
-                                (len(points),))
+        make_locator = lambda pts, done: _Scattered(pts, whiten, float(radius), interpolation, done)  # noqa: E731
     else:
-        if radius is not None or max_points is not None:
-            raise ValueError("radius and max_points set the reachable-set mesh; a rectangular mesh "
-                             "(mesh=int) takes span or span_factor")
+        if radius is not None or max_points is not None or refine not in (None, 0):
+            raise ValueError("radius, refine and max_points set the reachable-set mesh; a rectangular "
+                             "mesh (mesh=int) takes span or span_factor")
+        refine = 0
         n = (mesh,) * d if isinstance(mesh, (int, np.integer)) else tuple(mesh)
         if len(n) != d or not all(isinstance(k, (int, np.integer)) and k >= 2 for k in n):
             raise ValueError(f"mesh must be {mesh_kinds}, got {mesh!r}")
@@ -524,23 +695,41 @@ def markov_mfpt(model, cycle, *, terrain, mesh="reachable", span=None, span_fact
         if span.size != d or not np.all(np.isfinite(span) & (span > 0)):
             raise ValueError(f"span must be {d} finite numbers > 0 (half-widths in {names}), got {span}")
         grid = tuple(np.linspace(zs[k] - span[k], zs[k] + span[k], n[k]) for k in range(d))
-        locator, shape, complete = _Grid(grid, interpolation), n, True
-        points = locator.points
+        make_locator = lambda pts, done: _Grid(grid, interpolation)  # noqa: E731
+        points, complete = make_locator(None, True).points, True
         bar = progress_bar(total=1, desc="Markov chain: mesh", unit="mesh", enabled=progress)
         images = chain.images(points)
         bar.update()
-        bar.close()
-    T, fail, leave = _transitions(chain, locator, images)
-    m, lam, q, bound = _solve(T, fail + leave)
-    first = _from_gait(chain, locator, cycle, m, len(points))
-    shape = (R,) + tuple(shape)
-    # An eigenvalue within rounding of 1 is a state set that (numerically) never fails;
-    # NaN when ARPACK did not converge on it.
-    meta = math.nan if math.isnan(lam) else 1.0 / (1.0 - lam) if lam < 1.0 - 1e-12 else math.inf
-    return MarkovMFPT(float(first), float(meta), lam, terrain, grid, names, m.reshape(shape),
-                      fail.reshape(shape), leave.reshape(shape), q.reshape(shape), chain.maps,
-                      chain.failed_maps, model, points, "reachable" if reachable else "grid",
-                      float(radius) if reachable else math.nan, complete, interpolation, bound)
+    gait_images = _gait_images(chain, cycle)
+    history, level = [], 0
+    while True:
+        locator = make_locator(points, complete)
+        T, fail, leave = _transitions(chain, locator, images)
+        m, lam, q, bound = _solve(T, fail + leave)
+        e0 = _first_step(chain, locator, gait_images, len(points))
+        first = 1.0 + float(e0[e0 > 0] @ m[e0 > 0])
+        # An eigenvalue within rounding of 1 is a state set that (numerically) never
+        # fails; NaN when ARPACK did not converge on it.
+        meta = math.nan if math.isnan(lam) else 1.0 / (1.0 - lam) if lam < 1.0 - 1e-12 else math.inf
+        history.append(MeshRound(len(points), chain.maps, first, meta,
+                                 float(radius) * 2.0 ** (-level / d) if reachable else math.nan))
+        if len(history) > refine or not (complete and math.isfinite(first)) or len(points) >= max_points:
+            break
+        bary = locator if interpolation == "barycentric" else _Scattered(points, whiten, float(radius),
+                                                                         "barycentric", complete)
+        new, level = _refined_points(chain, points, images, whiten, m, _visits(T, e0, np.isfinite(m)),
+                                     bary, refine_fraction, float(radius), level, max_points - len(points))
+        if not len(new):
+            break
+        points, images, complete = _explore(chain, new, whiten, float(radius), int(max_points), bar,
+                                            points, images)
+    bar.close()
+    shape = (R,) + ((len(points),) if reachable else tuple(n))
+    return MarkovMFPT(float(first), float(meta), lam, terrain, () if reachable else grid, names,
+                      m.reshape(shape), fail.reshape(shape), leave.reshape(shape), q.reshape(shape),
+                      chain.maps, chain.failed_maps, model, points, "reachable" if reachable else "grid",
+                      float(radius) if reachable else math.nan, complete, interpolation, bound,
+                      tuple(history))
 
 
 def _transitions(chain, locator, images):
@@ -661,19 +850,27 @@ def _expected_steps(A):
     return (y, r) if r < best_r else (best, best_r)
 
 
-def _from_gait(chain, locator, cycle, m, G):
-    """Expected steps to failure from the gait landed on the nominal slope: its first
-    step on each ramp, then the chain."""
-    first = 1.0
+def _gait_images(chain, cycle):
+    """``z'`` (ramps, d) of the gait's first step, landed on the nominal slope, on each
+    ramp (NaN where it fails)."""
+    out = []
     for i in range(chain.ramps):
         start = chain.model.on_ramp(cycle.state, chain.dev[i])
         (post,), nf = _steps(chain.model, chain.dev[i], np.array([start]), chain.tol, chain.backend,
                              chain.workers)
         chain.maps += 1
         chain.failed_maps += nf
-        if np.all(np.isfinite(post)):
-            corners, weights, inside = locator.locate(chain.sections[i].reduce(post).reshape(1, -1))
-            if inside[0]:
-                w_i = weights[0][weights[0] > 0]
-                first += chain.prob[i] * float(w_i @ m[i * G + corners[0][weights[0] > 0]])
-    return first
+        out.append(chain.sections[i].reduce(post) if np.all(np.isfinite(post))
+                   else np.full(len(chain.sections[i].names), np.nan))
+    return np.array(out)
+
+
+def _first_step(chain, locator, gait_images, G):
+    """The distribution over chain states after the gait's first step (its mass short
+    of 1 is the probability that the step fails or leaves the mesh): the MFPT from the
+    gait is ``1 + e0 . m``."""
+    e0 = np.zeros(chain.ramps * G)
+    corners, weights, inside = locator.locate(gait_images)
+    for i in np.flatnonzero(inside):
+        np.add.at(e0, i * G + corners[i], chain.prob[i] * weights[i])
+    return e0
