@@ -590,10 +590,10 @@ def markov_mfpt(model, cycle, *, terrain, mesh="reachable", span=None, span_fact
         ``refine_fraction`` of an indicator of the MFPT's interpolation error, and adds
         them as mesh points where they are farther than the round's spacing
         (``radius * 2^(-k/d)`` in round ``k``) from every point, then closes the mesh
-        again at ``radius``.  Each round adds about 40 % points on the compass gait.
-        Default 10 (the compass gait at 0.26 degrees: 50.96 steps at 9 400 points, 14 s
+        again at ``radius``.  Each round adds 25 to 40 % points on the compass gait.
+        Default 10 (the compass gait at 0.26 degrees: 50.91 steps at 8 500 points, 18 s
         on the fast backend, against 51.02 by Monte Carlo, where the unrefined mesh
-        needs 68 000 points for 50.80; the rimless wheel: 33.87 steps at 1 300 points
+        needs 68 000 points for 50.80; the rimless wheel: 33.87 steps at 780 points
         against 33.93).  ``history`` lists every round: refine until the MFPT stops
         changing.  A rectangular mesh is not refined.
     refine_fraction : float
