@@ -10,7 +10,7 @@ mesh with the default goal-oriented refinement (ten rounds from radius 0.5) and 
 four more rounds: the uniform mesh falls short of Monte Carlo, more so the rarer the
 falls; the refined chain reaches it, and its ``history`` shows whether the MFPT has
 stopped changing.  Check that before quoting a number.
-Writes examples/output/terrain_markov_chain.png.  [slow-example] About 4 min with the
+Writes examples/output/terrain_markov_chain.png.  [slow-example] About 10 min with the
 ``fast`` extra (numba); without it, coarser meshes and fewer walkers, about 30 min.
 """
 from pathlib import Path
