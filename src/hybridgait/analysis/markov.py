@@ -472,7 +472,7 @@ def _visits(T, e0, finite):
     return v
 
 
-def _refinement_candidates(chain, images, m, v, bary, fraction):
+def _refinement_candidates(chain, images, m, v, bary, located, fraction):
     """Images to add as mesh points, most important first, marked by a dual-weighted
     indicator of the interpolation error in the gait's MFPT.
 
@@ -482,28 +482,29 @@ def _refinement_candidates(chain, images, m, v, bary, fraction):
     simplex from their interpolant (large across the boundary of the states that
     fall); outside the mesh's hull, where an image goes to its nearest point, the mean
     absolute difference of ``m`` between that point and its ``d`` nearest neighbours.
+    ``located`` are the images located on ``bary``, a barycentric mesh (:func:`_locate`).
     Returns the scored images, most important first, and how many of them hold
     ``fraction`` of the total (Doerfler marking)."""
     R, G, d = chain.ramps, images.shape[2], images.shape[3]
     zs, score = [], []
     for i in range(R):
         Z = images[i].reshape(R * G, d)
-        corners, weights, inside = bary.locate(Z)
+        corners, weights, inside = located[i]
         good = np.all(np.isfinite(Z), axis=1) & inside
-        mc = m[i * G + corners[good]]
-        w = weights[good]
+        Zg, mc, w = Z[good], m[i * G + corners[good]], weights[good]
         with np.errstate(invalid="ignore"):
             interp = np.sum(np.where(w > 0, w * mc, 0.0), axis=1)
             e = np.sum(np.where(w > 0, w * np.abs(mc - interp[:, None]), 0.0), axis=1)
-            # Outside the hull an image goes to its nearest point: the spread of m over
-            # its d + 1 nearest points about that point's value.
-            out = np.flatnonzero(np.count_nonzero(w > 0, axis=1) == 1)
-            if out.size and G > d:
-                _, nb = bary.tree.query(bary.whiten(Z[good][out]), k=d + 1)
-                mn = m[i * G + nb]
+        # Outside the hull an image goes to its nearest point: the spread of m over its
+        # d + 1 nearest points about that point's value.
+        out = np.flatnonzero(np.count_nonzero(w > 0, axis=1) == 1)
+        if out.size and G > d:
+            _, nb = bary.tree.query(bary.whiten(Zg[out]), k=d + 1)
+            mn = m[i * G + nb]
+            with np.errstate(invalid="ignore"):
                 e[out] = np.mean(np.abs(mn - mn[:, :1]), axis=1)
         c = v[good] * chain.prob[i] * np.nan_to_num(e, nan=0.0, posinf=0.0)
-        zs.append(Z[good][c > 0])
+        zs.append(Zg[c > 0])
         score.append(c[c > 0])
     zs, score = np.concatenate(zs), np.concatenate(score)
     if not score.size:
@@ -513,7 +514,7 @@ def _refinement_candidates(chain, images, m, v, bary, fraction):
     return zs[order], int(np.searchsorted(cum, fraction * cum[-1])) + 1
 
 
-def _refined_points(chain, points, images, whiten, m, v, bary, fraction, radius, level, room):
+def _refined_points(chain, points, images, whiten, m, v, bary, located, fraction, radius, level, room):
     """The points one refinement round adds, and its level: the marked images
     (:func:`_refinement_candidates`) farther than ``radius * 2^(-level'/d)`` from every
     point, thinned at that spacing, the most important first, at most ``room``; when
@@ -522,11 +523,9 @@ def _refined_points(chain, points, images, whiten, m, v, bary, fraction, radius,
     spot alone).  ``level'`` is the first level past ``level`` (of the next eight) at
     which any marked image is that far: where they are all closer, the mesh already
     resolves them at that spacing."""
-    cand, marked = _refinement_candidates(chain, images, m, v, bary, fraction)
+    cand, marked = _refinement_candidates(chain, images, m, v, bary, located, fraction)
     d = points.shape[1]
-    for nxt in range(level + 1, level + 9):
-        if not marked:
-            break
+    for nxt in range(level + 1, level + 9) if marked else ():
         spacing = radius * 2.0 ** (-nxt / d)
         far, wc = _far(points, cand[:marked], whiten, spacing)
         if len(far):
@@ -696,7 +695,7 @@ def markov_mfpt(model, cycle, *, terrain, mesh="reachable", span=None, span_fact
             raise ValueError(f"span must be {d} finite numbers > 0 (half-widths in {names}), got {span}")
         grid = tuple(np.linspace(zs[k] - span[k], zs[k] + span[k], n[k]) for k in range(d))
         make_locator = lambda pts, done: _Grid(grid, interpolation)  # noqa: E731
-        points, complete = make_locator(None, True).points, True
+        points, complete = _Grid(grid).points, True
         bar = progress_bar(total=1, desc="Markov chain: mesh", unit="mesh", enabled=progress)
         images = chain.images(points)
         bar.update()
@@ -704,7 +703,8 @@ def markov_mfpt(model, cycle, *, terrain, mesh="reachable", span=None, span_fact
     history, level = [], 0
     while True:
         locator = make_locator(points, complete)
-        T, fail, leave = _transitions(chain, locator, images)
+        located = _locate(locator, images)
+        T, fail, leave = _transitions(chain, images, located)
         m, lam, q, bound = _solve(T, fail + leave)
         e0 = _first_step(chain, locator, gait_images, len(points))
         first = 1.0 + float(e0[e0 > 0] @ m[e0 > 0])
@@ -718,7 +718,8 @@ def markov_mfpt(model, cycle, *, terrain, mesh="reachable", span=None, span_fact
         bary = locator if interpolation == "barycentric" else _Scattered(points, whiten, float(radius),
                                                                          "barycentric", complete)
         new, level = _refined_points(chain, points, images, whiten, m, _visits(T, e0, np.isfinite(m)),
-                                     bary, refine_fraction, float(radius), level, max_points - len(points))
+                                     bary, located if bary is locator else _locate(bary, images),
+                                     refine_fraction, float(radius), level, max_points - len(points))
         if not len(new):
             break
         points, images, complete = _explore(chain, new, whiten, float(radius), int(max_points), bar,
@@ -732,9 +733,17 @@ def markov_mfpt(model, cycle, *, terrain, mesh="reachable", span=None, span_fact
                       tuple(history))
 
 
-def _transitions(chain, locator, images):
+def _locate(locator, images):
+    """``locator.locate`` of the images on each next ramp: a list over ramps of
+    (corners, weights, inside) for the ``ramps * G`` (last ramp, point) states."""
+    R, _, G, d = images.shape
+    return [locator.locate(images[i].reshape(R * G, d)) for i in range(R)]
+
+
+def _transitions(chain, images, located):
     """The transition matrix between (last ramp, mesh point) states, and the
-    probabilities that a state's next step fails or leaves the mesh."""
+    probabilities that a state's next step fails or leaves the mesh, from the
+    images located on the mesh (:func:`_locate`)."""
     from scipy import sparse
 
     R, G, d = chain.ramps, images.shape[2], images.shape[3]
@@ -742,9 +751,8 @@ def _transitions(chain, locator, images):
     fail, leave = np.zeros(R * G), np.zeros(R * G)
     src = np.arange(R * G)  # state j * G + p
     for i in range(R):
-        Z = images[i].reshape(R * G, d)
-        ok = np.all(np.isfinite(Z), axis=1)
-        corners, weights, inside = locator.locate(Z)
+        ok = np.all(np.isfinite(images[i].reshape(R * G, d)), axis=1)
+        corners, weights, inside = located[i]
         fail += chain.prob[i] * ~ok
         leave += chain.prob[i] * (ok & ~inside)
         good = ok & inside
