@@ -130,3 +130,22 @@ def test_integrator_failure_is_reported():
     res = integrate_phase(lambda t, x: x * x, 0.0, np.array([1.0]), (), 2.0, hg.Tolerances())
     assert res.status == "failed"
     assert "integrator failed" in res.message
+
+
+@pytest.mark.parametrize("backend", ["scipy", "fast"])
+def test_start_phase_is_recorded_without_samples(backend):
+    """With ``record=False`` the first sample is labelled with the phase the run
+    started in (not the model's initial phase), as with ``record=True``."""
+    if backend == "fast":
+        pytest.importorskip("numba")
+    w = hg.KneedWalker()
+    cycle = hg.find_limit_cycle(w)
+    full = hg.simulate(w, cycle.state, steps=1)
+    locked = full.phase_names.index("locked")
+    k = int(np.flatnonzero(full.phase == locked)[3])  # a state inside the locked phase
+    for record in (True, False):
+        tr = hg.simulate(w, full.x[k], steps=1, phase="locked", record=record, t0=full.t[k],
+                         backend=backend)
+        assert tr.success, tr.message
+        assert tr.phase_names[tr.phase[0]] == "locked"
+        assert tr.t[0] == full.t[k]

@@ -404,7 +404,7 @@ def _simulate_packed(model, b, x0, x_phase, ph0, steps, tolv, limit, t0):
     st, message, t_end, ph, done, nfev, impacts, x_end = _run_packed(model, b, x0, x_phase, ph0,
                                                                      steps, tolv, limit)
     last = impacts[-1].state_plus if impacts and st == "completed" else x_end
-    return Trajectory(np.array([t0, t_end]), np.array([x0, last]), np.array([0, ph]), b.spec.phases,
+    return Trajectory(np.array([t0, t_end]), np.array([x0, last]), np.array([ph0, ph]), b.spec.phases,
                       tuple(model.state_names), impacts, st, message, done, nfev, {})
 
 

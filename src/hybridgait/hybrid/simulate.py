@@ -149,6 +149,7 @@ def simulate(model, x0, *, steps=1, tol: Tolerances | None = None, method="DOP85
                                                     validate)
 
     ts, xs, ps, impacts = [], [], [], []
+    start_phase = phase_names.index(name)
     t, x_phase = float(t0), hs.phases[name].from_full(x0)
     step_start, done, nfev = t, 0, 0
     in_step = 0  # impacts since the step began that did not end it (Zeno guard)
@@ -213,7 +214,7 @@ def simulate(model, x0, *, steps=1, tol: Tolerances | None = None, method="DOP85
     if not record:
         last = impacts[-1].state_plus if impacts and status == "completed" else hs.phases[name].to_full(
             res.x_end)
-        ts, xs, ps = [float(t0), res.t_end], [x0, last], [0, phase_names.index(name)]
+        ts, xs, ps = [float(t0), res.t_end], [x0, last], [start_phase, phase_names.index(name)]
     n = len(model.state_names)
     t_arr, x_arr, p_arr = np.asarray(ts, float), np.asarray(xs, float).reshape(-1, n), np.asarray(ps, int)
     signals = hs.signals(t_arr, x_arr, p_arr) if (record and hs.signals is not None) else {}
