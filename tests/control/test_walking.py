@@ -266,3 +266,32 @@ def test_closed_loop_multipliers_agree_with_finite_differences_of_the_map(biped)
     ev = ev[np.argsort(-np.abs(ev))]
     np.testing.assert_allclose(ev[:3], lc.multipliers[:3], atol=1e-4)
     assert np.max(np.abs(lc.multipliers)) < 0.2  # strongly stable
+
+
+@pytest.mark.parametrize("backend", ["scipy", "fast"])
+def test_run_started_inside_a_force_window_feels_the_force(backend):
+    """A run started at ``t0`` begins in the force window holding ``t0``: a push from
+    0.01 s to 0.31 s seen by a run from t0 = 0.05 s is the push from -0.04 s to
+    0.26 s seen from t0 = 0 (the closed loop is time-invariant), not no push.  The
+    two differ by the integration's tolerance-level difference, amplified by the law's
+    stiff smoothing layer (a few 1e-7 on the fast backend): bounded here by 1e-3 of
+    the push's effect (shortening the push by 0.04 s changes the end by about 1e-1 of it)."""
+    if backend == "fast":
+        pytest.importorskip("numba")
+    ctrl = TwistingWalkingController(ROBOT)
+    x0 = ctrl.start_state()
+    force = hg.hybrid.forces.ExternalForce
+
+    def walk(t0, t_start):
+        return hg.simulate(ROBOT, x0, steps=1, controller=ctrl, tol=TOL, t0=t0, backend=backend,
+                           disturbances=[force("torso_com", (30.0, 0.0), t_start=t_start, duration=0.3)])
+
+    late, shifted = walk(0.05, 0.01), walk(0.0, -0.04)
+    free = hg.simulate(ROBOT, x0, steps=1, controller=ctrl, tol=TOL, backend=backend)
+    assert late.success and shifted.success, (late.message, shifted.message)
+    assert late.phase_names[late.phase[0]] == "single_support#1"
+    assert [i.kind for i in late.impacts] == ["force_window", "heel_strike"]
+    assert late.t[-1] - 0.05 == pytest.approx(shifted.t[-1], abs=1e-8)
+    effect = np.abs(late.x[-1] - free.x[-1]).max()
+    assert effect > 1e-2
+    assert np.abs(late.x[-1] - shifted.x[-1]).max() < 1e-3 * effect

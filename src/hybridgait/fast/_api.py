@@ -266,7 +266,8 @@ def simulate_fast(model, x0, *, steps=1, tol=None, method="DOP853", t0=0.0, phas
     # Arguments are checked (on the reference's hybrid system, the same phases as the
     # binding's) before any compilation.
     tol, x0, phase_names, name, limit = prepare_run(model, _system(model, controller, disturbances),
-                                                    x0, steps, tol, phase, max_step_time, validate)
+                                                    x0, steps, tol, phase, max_step_time, validate,
+                                                    t0)
     b = bind(model, controller, disturbances)
     hs = b.hs
     nf = b.nf

@@ -182,6 +182,14 @@ class HybridSystem:
     #: Optional ``signals(t, x, phase_index) -> dict`` evaluated on a recorded trajectory
     #: (arrays of shape (N,), (N, n), (N,)) to attach e.g. ground reaction, CoP and torques.
     signals: Optional[Callable] = None
+    #: Optional ``phase_at(t0) -> str``: the phase a run started at time ``t0`` (with no
+    #: phase given) begins in, for systems whose phases are time windows (external
+    #: forces); ``initial_phase`` is ``phase_at(0)``.  ``None``: always ``initial_phase``.
+    phase_at: Optional[Callable] = None
+
+    def start_phase(self, t0: float = 0.0) -> str:
+        """The phase a run started at time ``t0`` begins in (:attr:`phase_at`)."""
+        return self.initial_phase if self.phase_at is None else self.phase_at(float(t0))
 
     def transition_for(self, phase: str, guard: str) -> Transition:
         for tr in self.transitions:

@@ -1,6 +1,8 @@
 """The hybrid simulation driver."""
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from .integrate import integrate_phase
@@ -57,18 +59,23 @@ def check_state(model, x0, name="x0", validate=True):
     return x
 
 
-def prepare_run(model, hs, x0, steps, tol, phase, max_step_time, validate=True):
+def prepare_run(model, hs, x0, steps, tol, phase, max_step_time, validate=True, t0=0.0):
     """Validate the arguments of a simulation (shared by both backends).
 
-    Returns ``(tol, x0, phase_names, initial_phase, step_time_limit)``; raises
-    ``ValueError`` naming the bad argument.
+    Returns ``(tol, x0, phase_names, initial_phase, step_time_limit)``, the initial
+    phase ``phase`` or, if None, the one the system starts in at ``t0``
+    (:meth:`HybridSystem.start_phase`); raises ``ValueError`` naming the bad argument.
     """
     if not (isinstance(steps, (int, np.integer)) and steps >= 1):
         raise ValueError(f"steps must be an integer >= 1, got {steps!r}")
     tol = DEFAULT_TOLERANCES if tol is None else tol
     x0 = check_state(model, x0, validate=validate)
     phase_names = tuple(hs.phases)
-    name = hs.initial_phase if phase is None else phase
+    if (isinstance(t0, bool) or not isinstance(t0, (int, float, np.integer, np.floating))
+            or not math.isfinite(t0)):
+        raise ValueError(f"t0 must be a finite real number (start time, model time units), "
+                         f"got {t0!r}")
+    name = hs.start_phase(t0) if phase is None else phase
     if name not in hs.phases:
         raise ValueError(f"phase must be one of {phase_names}, got {name!r}")
     limit = model.max_step_time if max_step_time is None else float(max_step_time)
@@ -146,7 +153,7 @@ def simulate(model, x0, *, steps=1, tol: Tolerances | None = None, method="DOP85
         raise ValueError(f"backend must be 'scipy' or 'fast', got {backend!r}")
     hs = _system(model, controller, disturbances)
     tol, x0, phase_names, name, limit = prepare_run(model, hs, x0, steps, tol, phase, max_step_time,
-                                                    validate)
+                                                    validate, t0)
 
     ts, xs, ps, impacts = [], [], [], []
     start_phase = phase_names.index(name)

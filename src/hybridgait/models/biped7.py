@@ -762,7 +762,6 @@ class Biped7(Walker):
                     return ResetResult(np.array(xa, float), np.zeros(0), ok, reason)
 
                 transitions.append(Transition(name, "force_window", pname(win.index + 1), edge))
-        initial = pname(next(w.index for w in windows if w.t_lo <= 0.0 < w.t_hi))
         active_of = {phase_name: w.active for phase_name, w in zip(phases, windows)}
         phase_list = list(phases)
 
@@ -786,4 +785,8 @@ class Biped7(Walker):
                 out.update(controller.output_signals(x))
             return out
 
-        return HybridSystem(names[:12], phases, tuple(transitions), initial, self.section(), signals)
+        def phase_at(t0):
+            return pname(next(w.index for w in windows if w.t_lo <= t0 < w.t_hi))
+
+        return HybridSystem(names[:12], phases, tuple(transitions), phase_at(0.0), self.section(), signals,
+                            phase_at if len(windows) > 1 else None)
