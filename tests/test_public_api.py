@@ -218,3 +218,27 @@ def test_generate_check_mode_reports_fresh_modules():
     from hybridgait.symbolic import generate
 
     assert generate.main(["rimless_wheel", "--check"]) == 0
+
+
+def test_kneed_physical_setter_varies_the_model_it_is_given():
+    """Without base quantities the setter varies the walker it is handed (its masses,
+    lengths, stance-leg variant and heel strike), not the paper's example."""
+    from hybridgait.analysis.setters import KneedPhysical
+
+    hsu = hg.KneedWalker.from_physical(mc=0.5, m2=0.5, m3=0.05, a2=0.175, b2=0.325, a3=0.375,
+                                       b3=0.125, gamma=0.0504, stance_leg="lumped")
+    for k, v in dict(mc=0.5, m2=0.5, m3=0.05, a2=0.175, b2=0.325, a3=0.375, b3=0.125).items():
+        assert hsu.physical_params[k] == pytest.approx(v, rel=1e-13)
+    setter = KneedPhysical()
+    same = setter(hsu, {})
+    assert same.stance_leg == "lumped" and same.heel_strike == hsu.heel_strike
+    np.testing.assert_allclose(same.p, hsu.p, rtol=1e-13)
+    assert setter.base(hsu, "mc") == pytest.approx(0.5)
+    heavier = setter(hsu, {"mc": 1.0})
+    assert heavier.mu == pytest.approx(2 * hsu.mu) and heavier.mu1 == pytest.approx(hsu.mu1)
+    assert KneedPhysical(options={"stance_leg": "segmented"})(hsu, {}).stance_leg == "segmented"
+    assert KneedPhysical(mc=2.0)(hsu, {}).mu == pytest.approx(4 * hsu.mu)
+    with pytest.raises(ValueError, match="unknown physical"):
+        KneedPhysical(mass=1.0)
+    with pytest.raises(ValueError, match="options"):
+        KneedPhysical(options={"gamma": 0.1})

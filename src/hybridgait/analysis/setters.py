@@ -27,21 +27,39 @@ class KneedPhysical:
     Parameters
     ----------
     **base : float
-        The physical walker varied from; default the paper's example (Yamakita &
-        Asano 2001): mc = 10, m2 = 3.5, m3 = 1.5 kg, a2 = 0.15, b2 = 0.35, a3 = 0.35,
-        b3 = 0.25 m.
+        Physical quantities (``mc, m2, m3`` in kg, ``a2, b2, a3, b3`` in m) of the
+        walker varied from; the ones not given are the varied model's own
+        (:attr:`KneedWalker.physical_params`), so ``KneedPhysical()`` varies whatever
+        kneed walker it is given.  (:attr:`EXAMPLE` holds the paper's example, the
+        default ``KneedWalker()``.)
     options : dict, optional
-        Keyword options of ``KneedWalker.from_physical`` (``stance_leg``, ...).
+        Keyword options of ``KneedWalker.from_physical`` (``stance_leg``,
+        ``heel_strike``); those not given are the varied model's own.
     """
 
+    #: The paper's example (Yamakita & Asano 2001), kg and m.
     EXAMPLE = dict(mc=10.0, m2=3.5, m3=1.5, a2=0.15, b2=0.35, a3=0.35, b3=0.25)
 
     def __init__(self, options=None, **base):
-        self.physical = dict(self.EXAMPLE, **base)
+        unknown = sorted(set(base) - set(self.EXAMPLE))
+        if unknown:
+            raise ValueError(f"KneedPhysical: unknown physical quantities {unknown}; "
+                             f"allowed {sorted(self.EXAMPLE)}")
+        self.physical = dict(base)
         self.options = dict(options or {})
+        bad = sorted(set(self.options) - {"stance_leg", "heel_strike"})
+        if bad:
+            raise ValueError(f"KneedPhysical: options must be among ['heel_strike', 'stance_leg'], "
+                             f"got {bad}")
+
+    def _physical(self, model):
+        return {**model.physical_params, **self.physical}
+
+    def _options(self, model):
+        return {"stance_leg": model.stance_leg, "heel_strike": model.heel_strike, **self.options}
 
     def base(self, model, name):
-        p = self.physical
+        p = self._physical(model)
         derived = {"m2_fraction": p["m2"] / (p["m2"] + p["m3"]), "thigh_com": p["a2"] / (p["a2"] + p["b2"]),
                    "shank_com": p["a3"] / (p["a3"] + p["b3"]), "mu": p["mc"] / (p["m2"] + p["m3"]),
                    "gamma": model.gamma}
@@ -54,7 +72,7 @@ class KneedPhysical:
     def __call__(self, model, values):
         from ..models import KneedWalker
 
-        p = dict(self.physical)
+        p = self._physical(model)
         gamma = values.get("gamma", model.gamma)
         m1, l2, l3 = p["m2"] + p["m3"], p["a2"] + p["b2"], p["a3"] + p["b3"]
         for k, v in values.items():
@@ -70,7 +88,10 @@ class KneedPhysical:
                 p[k] = v
             elif k != "gamma":
                 self.base(model, k)  # raises with the allowed names
-        return KneedWalker.from_physical(gamma=gamma, g=model.g, **p, **self.options)
+        return KneedWalker.from_physical(gamma=gamma, g=model.g, **p, **self._options(model))
 
     def __repr__(self):
-        return f"KneedPhysical({self.physical})"
+        items = [f"{k}={v!r}" for k, v in self.physical.items()]
+        if self.options:
+            items.append(f"options={self.options!r}")
+        return f"KneedPhysical({', '.join(items)})"

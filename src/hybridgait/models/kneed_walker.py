@@ -249,6 +249,16 @@ class KneedWalker(Walker):
                    beta2=b2 / a1, beta3=b3 / a1, gamma=gamma, stance_leg=stance_leg,
                    heel_strike=heel_strike, m1=m1, a1=a1, g=g)
 
+    @property
+    def physical_params(self) -> dict:
+        """The physical masses (kg) and lengths (m) of :meth:`from_physical` that give
+        this walker: ``mc, m2, m3, a2, b2, a3, b3`` (``from_physical(**w.physical_params,
+        gamma=w.gamma, g=w.g, stance_leg=..., heel_strike=...)`` rebuilds it)."""
+        m1, a1 = self.m1, self.a1
+        return {"mc": self.mu * m1, "m2": self.mu1 * m1, "m3": self.mu2 * m1,
+                "a2": self.beta1 * a1, "b2": self.beta2 * a1,
+                "a3": (self.l1 - self.beta1 - self.beta2 - self.beta3) * a1, "b3": self.beta3 * a1}
+
     # -- geometry and units ------------------------------------------------------------
     @property
     def l1(self) -> float:
