@@ -189,6 +189,36 @@ def test_domain_error_in_the_vector_field_is_a_status():
     assert r.x_end[0] < 1.0
 
 
+@pytest.mark.parametrize("where", ["start", "interior", "brent"])
+def test_domain_error_in_a_guard_is_a_status(where):
+    """A guard undefined somewhere (it raises DomainError) ends the phase as "invalid",
+    wherever the driver evaluates it: at the start, at the interior samples of a step
+    (guard_samples) or inside Brent's search on the dense output.  x' = 1 from x = 0
+    with the guard x - 0.7, undefined everywhere ("start") or everywhere but at the
+    accepted step ends ("interior", "brent")."""
+    state = {}
+
+    def guard(t, x):
+        v = float(x[0])
+        if where == "start" or v not in state["ends"]:
+            raise DomainError(f"guard undefined at x = {v:.6g}")
+        return v - 0.7
+
+    g = Guard("wall", guard, direction=+1)
+    tol = TOL.with_(guard_samples=3) if where == "interior" else TOL
+
+    def rhs(t, x):
+        return np.array([1.0])
+
+    # The accepted step ends of the same run without the guard (guards do not change
+    # the steps).
+    free = integrate_phase(rhs, 0.0, [0.0], (), 2.0, TOL, record=True)
+    state["ends"] = {float(v[0]) for v in free.x}
+    r = integrate_phase(rhs, 0.0, [0.0], (g,), 2.0, tol)
+    assert r.status == "invalid" and "guard undefined" in r.message
+    assert r.t_end <= 0.7
+
+
 def test_other_exceptions_from_the_vector_field_still_propagate():
     """Only DomainError is a result: a bug in a right-hand side is not hidden."""
     def rhs(t, x):

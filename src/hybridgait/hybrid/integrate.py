@@ -252,7 +252,10 @@ def integrate_phase(rhs, t0, x0, guards, t_max, tol, *, method="DOP853", record=
     funs = [g.fun for g in guards]
     dirs = [g.direction for g in guards]
     armed = [g.armed for g in guards]
-    g_old = [float(f(t0, x0)) for f in funs]
+    try:
+        g_old = [float(f(t0, x0)) for f in funs]
+    except DomainError as exc:
+        return PhaseResult("invalid", t0, x0.copy(), message=str(exc), t=ts, x=xs, nfev=solver.nfev)
     # Default arming: the guard must first sit strictly on its pre-crossing side.  Guards
     # with their own arming rule never consult it: they count as on their side from the start.
     arming = tol.arming
@@ -275,45 +278,51 @@ def integrate_phase(rhs, t0, x0, guards, t_max, tol, *, method="DOP853", record=
         if solver.status == "failed":
             return PhaseResult("failed", solver.t, solver.y.copy(), message=f"integrator failed: {msg}",
                                t=ts, x=xs, nfev=solver.nfev)
-        dense = None
-        # Evaluation points of the guards in this step: its ends, and with
-        # guard_samples the interior points on the dense output (in time order).
-        if n_samples and guards and t_new > t_old:
-            dense = _dense(solver)
-            t_pts = [t_old + (t_new - t_old) * k / (n_samples + 1) for k in range(1, n_samples + 1)]
-            g_pts = [[float(f(tk, xk)) for f in funs] for tk, xk in
-                     ((tk, dense(tk)) for tk in t_pts)]
-            t_pts, g_pts = t_pts + [t_new], g_pts + [g_new]
-        else:
-            t_pts, g_pts = (t_new,), (g_new,)
-        hits = []
-        t_a, g_a = t_old, g_old
-        for t_b, g_b in zip(t_pts, g_pts):
-            for i in n_guards:
-                # A crossing in the guard's direction (either, for direction 0).
-                a, b, d = g_a[i], g_b[i], dirs[i]
-                if not ((a < 0.0 <= b) if d > 0 else (a > 0.0 >= b) if d < 0
-                        else ((a < 0.0 <= b) or (a > 0.0 >= b))):
-                    continue
-                if armed[i] is None and not pre_side[i]:
-                    continue
-                if dense is None:
-                    dense = _dense(solver)
-                fi = lambda t, f=funs[i]: float(f(t, dense(t)))  # noqa: E731
-                te = brentq(fi, t_a, t_b, xtol=tol.event, rtol=_BRENT_RTOL)
-                xe = dense(te)
-                if armed[i] is not None and not armed[i](te, xe):
-                    continue
-                hits.append((te, i, xe))
-            if not all_pre:
+        try:
+            dense = None
+            # Evaluation points of the guards in this step: its ends, and with
+            # guard_samples the interior points on the dense output (in time order).
+            if n_samples and guards and t_new > t_old:
+                dense = _dense(solver)
+                t_pts = [t_old + (t_new - t_old) * k / (n_samples + 1) for k in range(1, n_samples + 1)]
+                g_pts = [[float(f(tk, xk)) for f in funs] for tk, xk in
+                         ((tk, dense(tk)) for tk in t_pts)]
+                t_pts, g_pts = t_pts + [t_new], g_pts + [g_new]
+            else:
+                t_pts, g_pts = (t_new,), (g_new,)
+            hits = []
+            t_a, g_a = t_old, g_old
+            for t_b, g_b in zip(t_pts, g_pts):
                 for i in n_guards:
-                    if not pre_side[i]:
-                        d = dirs[i]
-                        pre_side[i] = d * g_b[i] < -arming if d else abs(g_b[i]) > arming
-                all_pre = all(pre_side)
-            if hits:
-                break
-            t_a, g_a = t_b, g_b
+                    # A crossing in the guard's direction (either, for direction 0).
+                    a, b, d = g_a[i], g_b[i], dirs[i]
+                    if not ((a < 0.0 <= b) if d > 0 else (a > 0.0 >= b) if d < 0
+                            else ((a < 0.0 <= b) or (a > 0.0 >= b))):
+                        continue
+                    if armed[i] is None and not pre_side[i]:
+                        continue
+                    if dense is None:
+                        dense = _dense(solver)
+                    fi = lambda t, f=funs[i]: float(f(t, dense(t)))  # noqa: E731
+                    te = brentq(fi, t_a, t_b, xtol=tol.event, rtol=_BRENT_RTOL)
+                    xe = dense(te)
+                    if armed[i] is not None and not armed[i](te, xe):
+                        continue
+                    hits.append((te, i, xe))
+                if not all_pre:
+                    for i in n_guards:
+                        if not pre_side[i]:
+                            d = dirs[i]
+                            pre_side[i] = d * g_b[i] < -arming if d else abs(g_b[i]) > arming
+                    all_pre = all(pre_side)
+                if hits:
+                    break
+                t_a, g_a = t_b, g_b
+        except DomainError as exc:
+            # A guard evaluated inside the step (interior samples, Brent on the dense
+            # output) outside the domain: as above, invalid from the last accepted step.
+            return PhaseResult("invalid", t_old, np.array(x_prev), message=str(exc), t=ts, x=xs,
+                               nfev=solver.nfev)
         if hits:
             te, i, xe = min(hits, key=lambda h: h[0])
             if record:
