@@ -23,6 +23,20 @@ def test_diagram_periods_and_falls(simplest):
     assert len(df) == 8 * 8 + 1 and df["status"].iloc[-1] != "completed"
 
 
+def test_diagram_over_a_parameter_the_section_depends_on():
+    """The rimless wheel's section is th = alpha: the last state of one value is carried
+    to the next on the section (its full state would be outside the next wheel's
+    domain).  Every value reaches its closed-form period-one rolling."""
+    wheel = hg.RimlessWheel()
+    values = [0.40, 0.38, 0.36]
+    d = bifurcation_diagram(wheel, "alpha", values, transient=60, record=4)
+    assert d.status == ("completed",) * 3 and d.period.tolist() == [1, 1, 1]
+    for a, starts in zip(values, d.states):
+        w = wheel.with_params(alpha=a)
+        np.testing.assert_allclose(starts[:, 0], a, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(starts[:, 1], w.fixed_point_rate(), rtol=1e-6)
+
+
 def test_attractor_period():
     s = np.array([[0.0], [1.0], [0.0], [1.0], [0.0]])
     assert attractor_period(s, 4, 1e-9) == 2 and attractor_period(s[:2], 4, 1e-9) == 0

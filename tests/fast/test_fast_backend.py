@@ -251,3 +251,21 @@ def test_a_cold_compile_is_announced_on_stderr(tmp_path):
                          timeout=120)
     assert out.returncode == 0, out.stderr
     assert "compiling the fast kernels of RimlessWheel" in out.stderr and out.stdout == ""
+
+
+def test_fd_jacobian_on_the_fast_backend_is_central_differences():
+    """``section_jacobian(..., backend="fast")`` differences compiled maps (as its name
+    and ``jacobian="fd"`` say), not the compiled variational Jacobian: the two agree to
+    the difference error, not to rounding."""
+    from hybridgait.analysis import section_jacobian
+
+    model = hg.CompassGait()
+    cycle = hg.find_limit_cycle(model, tol=TOL)
+    z = model.hybrid.section.reduce(cycle.state)
+    J_var = fast.section_jacobian_fast(model, z, tol=TOL)
+    J_fd = section_jacobian(model, z, tol=TOL, backend="fast")
+    err = np.max(np.abs(J_fd - J_var))
+    assert 1e-13 < err < 10 * TOL.rtol ** (2.0 / 3.0) * max(1.0, np.max(np.abs(J_var)))
+    fd_cycle = hg.find_limit_cycle(model, cycle.state, tol=TOL, backend="fast", jacobian="fd")
+    np.testing.assert_allclose(np.sort_complex(fd_cycle.multipliers), np.sort_complex(cycle.multipliers),
+                               atol=10 * TOL.rtol ** (2.0 / 3.0))

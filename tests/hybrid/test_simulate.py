@@ -149,3 +149,41 @@ def test_start_phase_is_recorded_without_samples(backend):
         assert tr.success, tr.message
         assert tr.phase_names[tr.phase[0]] == "locked"
         assert tr.t[0] == full.t[k]
+
+
+def test_states_outside_the_domain_raise_invalid_state_error(compass, compass_cycle):
+    """A start state the model rejects (or a non-finite one) raises InvalidStateError, a
+    ValueError; a wrong shape is a plain ValueError (a programming error)."""
+    from hybridgait.hybrid import InvalidStateError
+
+    for bad in ([2.0, -2.0, 0.0, 0.0], [np.nan, 0.0, 0.0, 0.0]):
+        with pytest.raises(InvalidStateError):
+            hg.simulate(compass, bad)
+        with pytest.raises(InvalidStateError):
+            hg.step_map(compass, bad)
+    with pytest.raises(ValueError) as info:
+        hg.simulate(compass, [0.1, -0.1, 0.0])
+    assert not isinstance(info.value, InvalidStateError)
+
+
+def test_iterating_analyses_fail_on_the_domain_but_raise_on_bad_options(compass, compass_cycle):
+    """section_map turns an iterate outside the domain into a failed map (status
+    "invalid") but lets a bad option raise: a typo must not become a failed result."""
+    from hybridgait.analysis import section_map
+    from hybridgait.analysis.basin import basin_of_attraction
+
+    z = compass.hybrid.section.reduce(compass_cycle.state)
+    out, steps = section_map(compass, np.array([2.0, 0.0, 0.0]))
+    assert out is None and steps[-1].status == "invalid" and "th_st" in steps[-1].message
+    with pytest.raises(ValueError, match="method"):
+        section_map(compass, z, method="Euler")
+    with pytest.raises(ValueError, match="tol"):
+        section_map(compass, z, tol="tight")
+    with pytest.raises(ValueError, match="method"):
+        hg.find_limit_cycle(compass, compass_cycle.state, method="Euler")
+    # A basin grid reaching past the stance angle's range labels those points.
+    basin = basin_of_attraction(compass, compass_cycle, span=(1.4, 0.1), n=(5, 3), steps=10,
+                                max_workers=1)
+    counts = basin.counts()
+    assert counts["invalid"] == 3 and counts.get("gait", 0) >= 1
+    assert sum(counts.values()) == 15

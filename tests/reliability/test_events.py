@@ -4,6 +4,7 @@ impacts, and a vector field that leaves its domain (docs/numerics.md, "Events: e
 The toy systems have closed-form solutions, so every expected time below is exact; the
 tolerances come from ``Tolerances.event`` and round-off, not from tuning.
 """
+import dataclasses
 import math
 from dataclasses import dataclass
 
@@ -217,6 +218,31 @@ def test_domain_error_in_a_guard_is_a_status(where):
     r = integrate_phase(rhs, 0.0, [0.0], (g,), 2.0, tol)
     assert r.status == "invalid" and "guard undefined" in r.message
     assert r.t_end <= 0.7
+
+
+@dataclass(frozen=True)
+class UndefinedBounce(BouncingBall):
+    """The bouncing ball whose bounce (reset map) is undefined: it raises DomainError."""
+
+    def _build_hybrid(self):
+        hs = super()._build_hybrid()
+
+        def reset(t, x):
+            raise DomainError(f"bounce undefined at v = {x[1]:.3g}")
+
+        trs = tuple(dataclasses.replace(tr, reset=reset) if tr.guard == "bounce" else tr
+                    for tr in hs.transitions)
+        return dataclasses.replace(hs, transitions=trs)
+
+
+def test_domain_error_in_a_reset_map_is_a_status():
+    """A reset map raising DomainError (a controller singular at the impact state, say)
+    ends the run as "invalid" with its message, at the impact time."""
+    tr = hg.simulate(UndefinedBounce(), [0.0, 1.0])
+    assert tr.status == "invalid" and "bounce undefined" in tr.message
+    assert tr.t[-1] == pytest.approx(2.0, abs=10 * TOL.event) and not tr.impacts
+    r = hg.step_map(UndefinedBounce(), [0.0, 1.0])
+    assert r.status == "invalid" and "bounce undefined" in r.message
 
 
 def test_other_exceptions_from_the_vector_field_still_propagate():

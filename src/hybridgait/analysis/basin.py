@@ -13,7 +13,6 @@ steps and is classified:
 """
 from __future__ import annotations
 
-import dataclasses
 import re
 from concurrent.futures import Executor
 from dataclasses import dataclass, field
@@ -21,6 +20,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..hybrid.simulate import simulate
+from ..hybrid.model import DomainError, InvalidStateError
 from ..hybrid.tolerances import DEFAULT_TOLERANCES
 from .diagram import attractor_period
 from .sweep import _fresh, default_executor
@@ -95,8 +95,12 @@ def _classify(model, zs, z_star, steps, converge_tol, max_period, check, tol):
     sec = model.hybrid.section
     out = []
     for z in zs:
-        x = sec.lift(np.asarray(z, float))
-        traj = simulate(model, x, steps=steps, tol=tol, record=False)
+        try:
+            x = sec.lift(np.asarray(z, float))
+            traj = simulate(model, x, steps=steps, tol=tol, record=False)
+        except (InvalidStateError, DomainError) as exc:  # a start outside the state domain
+            out.append(("invalid", str(exc), 0))
+            continue
         hs = traj.heel_strikes
         Z = np.array([sec.reduce(h.state_plus) for h in hs]).reshape(-1, z_star.size)
         dist = np.max(np.abs(Z - z_star), axis=1) if len(Z) else np.array([])

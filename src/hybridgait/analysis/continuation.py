@@ -41,6 +41,7 @@ import numpy as np
 from scipy.optimize import brentq
 
 from .._progress import progress_bar
+from ..hybrid.model import DomainError, InvalidStateError
 from ..hybrid.tolerances import DEFAULT_TOLERANCES
 from .jacobian import section_map_jacobian
 from .limit_cycle import LimitCycle, find_limit_cycle, section_map
@@ -351,7 +352,7 @@ class _Problem:
                 check_state(m, self.section_at(p).lift(np.asarray(z, float)))
                 return section_map_jacobian_fast(m, z, period=self.period, tol=self.tol,
                                                  controller=controller)
-            except ValueError:  # an iterate outside the model's state domain
+            except (InvalidStateError, DomainError):  # an iterate outside the model's state domain
                 return None, None
         fz, J, _ = section_map_jacobian(m, z, period=self.period, tol=self.tol, method=self.method,
                                         controller=controller)
@@ -415,7 +416,7 @@ def _solve(model, guess, period, tol, method, backend="scipy", controller=None):
     try:
         return find_limit_cycle(model, guess, period=period, tol=tol, method=method, backend=backend,
                                 controller=controller)
-    except ValueError as exc:
+    except (InvalidStateError, DomainError) as exc:
         d = model.hybrid.section.dim
         n = len(model.state_names)
         return LimitCycle(np.full(n, np.nan), np.nan, np.nan, np.nan, np.full((d, d), np.nan),

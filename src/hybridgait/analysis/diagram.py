@@ -14,6 +14,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .._progress import progress_bar
+from ..hybrid.model import DomainError, InvalidStateError
 from ..hybrid.simulate import check_state, simulate
 from ..hybrid.tolerances import DEFAULT_TOLERANCES
 from .continuation import check_param, set_params
@@ -155,27 +157,35 @@ def bifurcation_diagram(model, param, values, *, x0=None, transient=100, record=
             raise ValueError(f"{name} must be a non-negative integer (record, max_period >= 1), got {v!r}")
     tol = DEFAULT_TOLERANCES if tol is None else tol
     m0 = set_params(model, {param: values[0]}, setter)
-    x = m0.default_guess() if x0 is None else check_state(model, x0, "x0")
+    x = m0.default_guess() if x0 is None else check_state(m0, x0, "x0")
     out = {k: [] for k in ("T", "L", "V", "P", "S", "M", "X")}
-    it = values
-    if progress:
-        try:
-            from tqdm.auto import tqdm
 
-            it = tqdm(values, desc=f"diagram over {param}")
-        except ImportError:  # pragma: no cover - tqdm optional
-            pass
-    for v in it:
+    def no_gait(status, message):
+        for k, val in zip("TLVX", (np.array([]),) * 3 + (np.zeros((0, x.size)),)):
+            out[k].append(val)
+        out["P"].append(-1)
+        out["S"].append(status)
+        out["M"].append(message)
+
+    # The last state is carried to the next value on the Poincaré section, not as a
+    # full state: the section can depend on the parameter (the rimless wheel's
+    # th = alpha), and the full state is then outside the next model's domain.
+    sec = None
+    for v in progress_bar(values, desc=f"diagram over {param}", unit="value", enabled=progress):
         m = set_params(model, {param: v}, setter)
+        sec_m = m.hybrid.section
         total = transient + record
-        traj = simulate(m, x, steps=total, tol=tol, method=method, record=False, backend=backend)
+        try:
+            if sec is not None:
+                x = sec_m.lift(sec.reduce(x))
+            traj = simulate(m, x, steps=total, tol=tol, method=method, record=False, backend=backend)
+        except (InvalidStateError, DomainError) as exc:  # the carried state outside the domain
+            no_gait("invalid", str(exc))
+            continue
+        sec = sec_m
         hs = traj.heel_strikes
         if not traj.success:
-            for k, val in zip("TLVX", (np.array([]),) * 3 + (np.zeros((0, x.size)),)):
-                out[k].append(val)
-            out["P"].append(-1)
-            out["S"].append(traj.status)
-            out["M"].append(traj.message)
+            no_gait(traj.status, traj.message)
             continue
         times = np.array([0.0] + [h.t for h in hs]) + 0.0
         T = np.diff(times)[transient:]

@@ -35,6 +35,7 @@ import numpy as np
 
 from ..hybrid.integrate import integrate_phase
 from ..hybrid.simulate import check_state
+from ..hybrid.model import DomainError, InvalidStateError
 from ..hybrid.tolerances import DEFAULT_TOLERANCES
 
 __all__ = ["StepJacobian", "step_jacobian", "section_map_jacobian", "fd_jacobian"]
@@ -232,7 +233,7 @@ def section_map_jacobian(model, z, *, period=1, tol=None, method="DOP853", contr
     for _ in range(period):
         try:
             r = step_jacobian(model, x, seed=L, tol=tol, method=method, controller=controller)
-        except ValueError:  # an iterate outside the model's state domain: the map fails
+        except (InvalidStateError, DomainError):  # an iterate outside the model's domain: the map fails
             return None, None, tuple(steps)
         steps.append(r)
         if not r.success:

@@ -14,6 +14,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..hybrid.model import DomainError, InvalidStateError
 from ..hybrid.tolerances import DEFAULT_TOLERANCES
 from .step_map import StepResult, step_map
 
@@ -111,9 +112,9 @@ def section_map(model, z, *, period=1, tol=None, method="DOP853", controller=Non
     for _ in range(period):
         try:
             r = step_map(model, x, tol=tol, method=method, controller=controller, backend=backend)
-        except ValueError as exc:
+        except (InvalidStateError, DomainError) as exc:
             # A Newton or continuation iterate outside the model's state domain (the
-            # model's validate_state): a failed map, not a programming error.
+            # model's validate_state): a failed map.  Any other error propagates.
             n = len(model.state_names)
             steps.append(StepResult(False, "invalid", str(exc), np.full(n, np.nan), np.nan, np.nan, ()))
             return None, tuple(steps)
@@ -126,17 +127,14 @@ def section_map(model, z, *, period=1, tol=None, method="DOP853", controller=Non
 
 def section_jacobian(model, z, *, period=1, tol=None, method="DOP853", controller=None,
                      backend="scipy"):
-    """Central-difference Jacobian of ``P^period`` at ``z``, step ``tol.fd_step``.
+    """Central-difference Jacobian of ``P^period`` at ``z``, step ``tol.fd_step``, of
+    the section maps of ``backend`` (the exact Jacobian, variational equations and
+    saltation, is ``find_limit_cycle``'s default, ``jacobian="variational"``).
 
     Returns None if a perturbed map fails (the gait is at the edge of existence).
     """
     tol = DEFAULT_TOLERANCES if tol is None else tol
     z = np.asarray(z, float)
-    if backend == "fast":
-        # Variational equations and saltation, compiled with the map itself.
-        from ..fast import section_jacobian_fast
-
-        return section_jacobian_fast(model, z, period=period, tol=tol, controller=controller)
     d = z.size
     Jac = np.empty((d, d))
     for j in range(d):

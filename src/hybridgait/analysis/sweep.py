@@ -31,6 +31,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..hybrid.model import DomainError, InvalidStateError
 from ..hybrid.tolerances import DEFAULT_TOLERANCES
 from .continuation import _closed_loop_param, _system_at, check_changeable, check_param
 from .limit_cycle import find_limit_cycle
@@ -95,6 +96,10 @@ def _run_line(model, names, points, seed, period, tol, setter=None, backend="sci
     for vals in points:
         try:
             m, ctrl = _system_at(model, controller, names, kinds, vals, setter)
+        except ValueError as exc:  # an invalid parameter combination (the model's checks)
+            rows.append(_row(model, names, vals, None, names_state, d) | {"message": f"invalid: {exc}"})
+            continue
+        try:
             sec_m = m.hybrid_system(controller=ctrl).section
             # A neighbour's cycle is carried over on the section, not as a full state: the
             # section constraint can depend on the swept parameter (the rimless wheel's
@@ -106,7 +111,7 @@ def _run_line(model, names, points, seed, period, tol, setter=None, backend="sci
             else:
                 g = closed_loop_guess(m, ctrl, tol=tol, backend=backend)
             c = find_limit_cycle(m, g, period=period, tol=tol, backend=backend, controller=ctrl)
-        except ValueError as exc:  # invalid parameter combination, or a guess outside the domain
+        except (InvalidStateError, DomainError) as exc:  # a guess outside the state domain
             rows.append(_row(model, names, vals, None, names_state, d) | {"message": f"invalid: {exc}"})
             continue
         rows.append(_row(m, names, vals, c, names_state, d))

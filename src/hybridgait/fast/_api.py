@@ -9,7 +9,7 @@ from functools import lru_cache
 import numpy as np
 
 from ..analysis.step_map import StepResult, map_length
-from ..hybrid.simulate import _system, check_state, prepare_run
+from ..hybrid.simulate import _system, check_state, prepare_run, state_check
 from ..hybrid.tolerances import DEFAULT_TOLERANCES
 from ..hybrid.trajectory import Impact, Trajectory
 from ._registry import spec_for
@@ -223,7 +223,7 @@ def _bind(model, controller=None, disturbances=()) -> _Bound:
     phase0 = hs.phases[hs.initial_phase]
     return _Bound(mod, spec, hs, p, nf, ptab, gtab, controller,
                   ph0=names.index(hs.initial_phase), restrict=phase0.restrict,
-                  limit=float(model.max_step_time), validate=getattr(model, "validate_state", None),
+                  limit=float(model.max_step_time), validate=state_check(model),
                   step_length=model.step_length, nk=nk,
                   out_size=_HEAD + nk + (spec.impacts_per_step + 1) * (6 + 2 * nk + 8),
                   # The compiled check sees the initial phase's layout: only where it is the full one.

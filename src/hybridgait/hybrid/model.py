@@ -12,7 +12,8 @@ from typing import Callable, Optional
 
 import numpy as np
 
-__all__ = ["Guard", "Phase", "Transition", "ResetResult", "Section", "HybridSystem", "DomainError"]
+__all__ = ["Guard", "Phase", "Transition", "ResetResult", "Section", "HybridSystem", "DomainError",
+           "InvalidStateError"]
 
 
 class DomainError(ValueError):
@@ -23,6 +24,18 @@ class DomainError(ValueError):
     would stop the phase just before it, so the driver does not let the exception
     escape: the phase ends with status ``"invalid"`` and the exception's message as
     the reason.  It is a ``ValueError``, so code that catches that keeps working.
+    """
+
+
+class InvalidStateError(ValueError):
+    """A state outside the model's domain: not finite, or rejected by the model's
+    ``validate_state`` (the hip below the slope, a foot starting below the ground).
+
+    Raised by :func:`~hybridgait.hybrid.simulate.check_state` (so by ``simulate`` and
+    ``step_map`` on a bad start state).  The iterating analyses (Newton, continuation,
+    sweeps, basins) record it, and :class:`DomainError`, as a failed map with status
+    ``"invalid"``; every other ``ValueError`` (a bad option, a typo, a bug) propagates.
+    It is a ``ValueError``, so code that catches that keeps working.
     """
 
 

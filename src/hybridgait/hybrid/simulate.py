@@ -6,6 +6,7 @@ import math
 import numpy as np
 
 from .integrate import integrate_phase
+from .model import DomainError, InvalidStateError
 from .tolerances import DEFAULT_TOLERANCES, Tolerances
 from .trajectory import Impact, Trajectory
 
@@ -39,9 +40,28 @@ def check_options(backend="scipy", method="DOP853", method_name="method"):
         raise ValueError(f"backend='fast' integrates with DOP853 only, got {method_name}={method!r}")
 
 
+def state_check(model):
+    """The model's physical start-state check ``validate_state(x, name)`` with its
+    ``ValueError`` raised as :class:`InvalidStateError`; None if it has none."""
+    check = getattr(model, "validate_state", None)
+    if check is None:
+        return None
+
+    def validate_state(x, name="x0"):
+        try:
+            check(x, name)
+        except InvalidStateError:
+            raise
+        except ValueError as exc:
+            raise InvalidStateError(str(exc)) from None
+
+    return validate_state
+
+
 def check_state(model, x0, name="x0", validate=True):
-    """Validate a full-layout state: shape and finiteness, then (``validate``) the
-    model's physical check ``validate_state``; raises ``ValueError``."""
+    """Validate a full-layout state: shape (``ValueError``), finiteness, then
+    (``validate``) the model's physical check ``validate_state``
+    (:class:`InvalidStateError`, a ``ValueError``)."""
     check_model(model)
     try:
         x = np.asarray(x0, dtype=float)
@@ -52,8 +72,8 @@ def check_state(model, x0, name="x0", validate=True):
     if x.shape != (n,):
         raise ValueError(f"{name} must have shape ({n},) = {model.state_names}, got {x.shape}")
     if not np.isfinite(x).all():
-        raise ValueError(f"{name} must be finite, got {x}")
-    check = getattr(model, "validate_state", None) if validate else None
+        raise InvalidStateError(f"{name} must be finite, got {x}")
+    check = state_check(model) if validate else None
     if check is not None:
         check(x, name)
     return x
@@ -191,7 +211,12 @@ def simulate(model, x0, *, steps=1, tol: Tolerances | None = None, method="DOP85
             message = f"{g.reason or g.name} at t = {res.t_end:.6g} (step {done}, phase {name!r})"
             break
         tr = hs.transition_for(name, g.name)
-        reset = tr.reset(res.t_end, res.x_end)
+        try:
+            reset = tr.reset(res.t_end, res.x_end)
+        except DomainError as exc:  # e.g. a controller singular at the impact state
+            status = "invalid"
+            message = f"{exc} at t = {res.t_end:.6g} ({g.name}, step {done})"
+            break
         target = hs.phases[tr.target]
         impacts.append(Impact(res.t_end, g.name, name, tr.target, ph.to_full(res.x_end),
                               target.to_full(reset.state), np.asarray(reset.impulse, float),
