@@ -1,5 +1,7 @@
 """Auxiliary laws on the double integrator, and how the walk converges as the
 smoothing layer shrinks and the integration tolerance tightens."""
+import dataclasses
+
 import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
@@ -127,3 +129,14 @@ def test_closed_loop_jacobian_is_exact_inside_the_smoothing_layer(nominal_walk, 
     scale = np.abs(fine).max()
     assert np.abs(J - fine).max() < 1e-5 * scale
     assert np.abs(coarse - fine).max() > 0.1 * scale
+
+
+def test_laws_compare_and_hash_by_value():
+    """Laws hold array gains: equality and hashing are by value (the generated dataclass
+    comparison raised 'truth value of an array is ambiguous')."""
+    a, b = FiniteTimeLaw(), FiniteTimeLaw()
+    assert a == b and hash(a) == hash(b) and len({a, b}) == 1
+    assert a != FiniteTimeLaw(k1=[1.0, 2, 3, 4, 5, 6]) and a != PDLaw(1.0, 2.0)
+    assert FiniteTimeLaw(k1=2.0) != FiniteTimeLaw(k1=[2.0] * 6)  # a scalar gain is not six
+    for law in (TwistingLaw(2.0, 1.0), SuperTwistingLaw(), PDLaw(1.0, 2.0)):
+        assert law == dataclasses.replace(law) and hash(law) == hash(dataclasses.replace(law))

@@ -295,3 +295,22 @@ def test_run_started_inside_a_force_window_feels_the_force(backend):
     effect = np.abs(late.x[-1] - free.x[-1]).max()
     assert effect > 1e-2
     assert np.abs(late.x[-1] - shifted.x[-1]).max() < 1e-3 * effect
+
+
+def test_controller_attributes_are_read_only():
+    """The closed loop is derived from the law, outputs and models at construction:
+    assigning one would leave it stale (the torques of the old law), so it raises and
+    names the with_* copies; those copies do change the torques."""
+    from hybridgait.control import FiniteTimeLaw
+
+    ctrl = TwistingWalkingController(ROBOT)
+    x = ctrl.start_state()
+    for name, value in (("law", FiniteTimeLaw(10.0, 10.0, 0.7, 1e-6)), ("outputs", ctrl.outputs),
+                        ("model", ROBOT), ("gain_scale", 2.0)):
+        with pytest.raises(AttributeError, match="read-only.*with_"):
+            setattr(ctrl, name, value)
+    tau = ctrl.torques(0.0, x)
+    doubled = ctrl.with_law_params(gain_scale=2.0)
+    assert doubled.gain_scale == 2.0 and ctrl.gain_scale == 1.0
+    assert not np.allclose(doubled.torques(0.0, x), tau)
+    np.testing.assert_array_equal(ctrl.torques(0.0, x), tau)

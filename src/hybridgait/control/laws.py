@@ -32,6 +32,7 @@ and as the integration tolerance tightens (``tests/control/test_laws.py``).
 """
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -133,7 +134,23 @@ def _eps(value, allow_zero=True):
 
 
 class _Law:
+    """Equality and hashing by value: the gains are arrays (a scalar gain is a 0-d one),
+    which the generated dataclass comparison cannot handle."""
+
     n_states_per_output = 0
+
+    def __eq__(self, other):
+        if type(other) is not type(self):
+            return NotImplemented
+        return all(np.array_equal(getattr(self, f.name), getattr(other, f.name))
+                   for f in dataclasses.fields(self))
+
+    def __hash__(self):
+        def key(v):
+            return (v.shape, tuple(v.ravel().tolist())) if isinstance(v, np.ndarray) else v
+
+        return hash((type(self).__name__,) + tuple(key(getattr(self, f.name))
+                                                   for f in dataclasses.fields(self)))
     #: The fields a gain scale multiplies (``TwistingWalkingController.with_law_params(gain_scale=c)``).
     gain_fields = ()
 
@@ -144,7 +161,7 @@ class _Law:
         return np.zeros(0)
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class FiniteTimeLaw(_Law):
     """Eq. (20): ``v = -k1 |dy|^alpha sign(dy) - k2 |y|^(alpha / (2 - alpha)) sign(y)``.
 
@@ -200,7 +217,7 @@ class FiniteTimeLaw(_Law):
         return f
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class TwistingLaw(_Law):
     """Levant's twisting algorithm ``v = -r1 sign(y) - r2 sign(dy)``, ``r1 > r2 > 0``.
 
@@ -229,7 +246,7 @@ class TwistingLaw(_Law):
                           np.broadcast_to(-self.r2 * smooth_sign_slope(dy, e), n))
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class SuperTwistingLaw(_Law):
     """Super-twisting on ``sigma = dy + c y``:
     ``v = -c dy - k1 |sigma|^(1/2) sign(sigma) + w``, ``dw/dt = -k2 sign(sigma)``.
@@ -269,7 +286,7 @@ class SuperTwistingLaw(_Law):
         return LawDerivatives(b(-ps * self.c), b(-self.c - ps), b(1.0), b(-ss * self.c), b(-ss), b(0.0))
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class PDLaw(_Law):
     """``v = -kp y - kd dy`` (exponential, not finite-time)."""
 

@@ -155,10 +155,22 @@ class TwistingWalkingController:
         self.gain_scale = 1.0
         self._derive()
 
+    #: Attributes fixed at construction: the closed loop (:meth:`scalar_closed_loop`,
+    #: ``n_states``) is derived from them, so assigning one would leave it stale.  The
+    #: ``with_*`` methods return changed copies.
+    READ_ONLY = ("model", "controller_model", "outputs", "law", "gain_scale", "n_states")
+
+    def __setattr__(self, name, value):
+        if name in self.READ_ONLY and name in self.__dict__:
+            raise AttributeError(
+                f"TwistingWalkingController.{name} is read-only (the closed loop is derived "
+                "from it); use with_outputs, with_law_params or with_plant for a changed copy")
+        object.__setattr__(self, name, value)
+
     def _derive(self):
         """The attributes that follow from model, controller model, outputs and law."""
         law = self.law
-        self.n_states = int(law.n_states(6)) if hasattr(law, "n_states") else 0
+        self.__dict__["n_states"] = int(law.n_states(6)) if hasattr(law, "n_states") else 0
         self._scalar_loop = self.scalar_closed_loop()
 
     def _copy_with(self, **attrs) -> "TwistingWalkingController":
