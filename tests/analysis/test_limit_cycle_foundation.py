@@ -64,6 +64,21 @@ def test_rimless_wheel_closed_form():
     assert math.isnan(hg.RimlessWheel(alpha=math.pi / 6, gamma=0.15).fixed_point_rate())
 
 
+def test_rimless_wheel_with_hub_inertia_closed_form():
+    """With hub inertia I the impact ratio is r = (I + m l^2 cos 2 alpha) / (I + m l^2)
+    (angular momentum about the new foot) and the multiplier r^2; the closed form
+    fixed point is the numerical one (it was the point-mass formula before)."""
+    for kw in (dict(I=0.3, alpha=0.3, gamma=0.1, l=0.7, m=2.0), dict(I=1.0, gamma=0.15)):
+        w = hg.RimlessWheel(**kw)
+        c = hg.find_limit_cycle(w)
+        assert c.success, c.message
+        assert c.state[1] == pytest.approx(w.fixed_point_rate(), rel=1e-9)
+        J = w.I + w.m * w.l ** 2
+        r = (w.I + w.m * w.l ** 2 * math.cos(2 * w.alpha)) / J
+        assert c.multipliers[0].real == pytest.approx(r ** 2, abs=1e-6)
+        assert abs(w.fixed_point_rate() - w.with_params(I=0.0).fixed_point_rate()) > 0.01
+
+
 def test_compass_gait_goswami_stable_gait(compass_cycle):
     """Goswami, Thuilot & Espiau (1996): mH = 10 kg, m = 5 kg, a = b = 0.5 m walks
     stably at 3 degrees with a symmetric period-one gait.  We pin our numbers

@@ -106,20 +106,27 @@ class RimlessWheel(Walker):
         return np.array([[1.0, 0.0], [d_q[0, 0], d_dq[0, 0]]])
 
     def fixed_point_rate(self) -> float:
-        """Closed-form post-impact rate of the rolling fixed point (point-mass hub).
+        """Closed-form post-impact rate (rad/s) of the rolling fixed point; NaN where the
+        wheel does not roll steadily.
 
-        Energy from ``th = alpha`` to ``-alpha`` gives
-        ``w-^2 = w+^2 + 4 (g/l) sin(alpha) sin(gamma)`` and the impact
-        ``w+ = cos(2 alpha) w-``, so ``w+ = -cos(2a) sqrt(4 (g/l) sin a sin g / (1 - cos^2 2a))``.
+        With ``J = I + m l^2`` (the moment of inertia about the foot), angular momentum
+        about the new foot through the impact gives ``w+ = r w-`` with
+        ``r = (I + m l^2 cos 2 alpha) / J``, and energy from ``th = alpha`` to ``-alpha``
+        ``w-^2 = w+^2 + 4 (m g l / J) sin(alpha) sin(gamma)``, so
+        ``w+ = -r sqrt(4 (m g l / J) sin a sin g / (1 - r^2))`` (for the point-mass hub,
+        ``I = 0``: ``r = cos 2 alpha`` and ``m g l / J = g / l``; the multiplier is
+        ``r^2``).  The wheel must also get over the top: ``J w+^2 / 2 > m g l (1 -
+        cos(alpha - gamma))``.
         """
         a, gam = self.alpha, self.gamma
-        c = math.cos(2 * a)
-        w_minus2 = 4 * (self.g / self.l) * math.sin(a) * math.sin(gam) / (1 - c * c)
-        if not w_minus2 > 0:
+        J = self.I + self.m * self.l ** 2
+        r = (self.I + self.m * self.l ** 2 * math.cos(2 * a)) / J
+        k = self.m * self.g * self.l / J  # 1/s^2
+        w_minus2 = 4 * k * math.sin(a) * math.sin(gam) / (1 - r * r)
+        if not (w_minus2 > 0 and r > 0):
             return float("nan")
-        w_plus = -c * math.sqrt(w_minus2)
-        # The wheel must also get over the top (hub above the foot at th = gamma).
-        if 0.5 * w_plus ** 2 <= (self.g / self.l) * (1 - math.cos(a - gam)):
+        w_plus = -r * math.sqrt(w_minus2)
+        if 0.5 * w_plus ** 2 <= k * (1 - math.cos(a - gam)):
             return float("nan")
         return w_plus
 
