@@ -242,3 +242,21 @@ def test_kneed_physical_setter_varies_the_model_it_is_given():
         KneedPhysical(mass=1.0)
     with pytest.raises(ValueError, match="options"):
         KneedPhysical(options={"gamma": 0.1})
+
+
+def test_figure_files_keep_the_backend_of_a_process_with_pyplot(tmp_path):
+    """The file writers of the command line select Agg only in a process without
+    pyplot; here (pyplot imported by the test) the backend is not switched, and the
+    figure is closed even when saving fails."""
+    import matplotlib
+
+    from hybridgait.plotting.files import save_cycle_figure
+
+    cycle = hg.find_limit_cycle(hg.SimplestWalker(gamma=0.009))
+    before, figures = matplotlib.get_backend(), plt.get_fignums()
+    save_cycle_figure(cycle, tmp_path / "cycle.png")
+    assert (tmp_path / "cycle.png").stat().st_size > 0
+    assert matplotlib.get_backend() == before and plt.get_fignums() == figures
+    with pytest.raises(ValueError):
+        save_cycle_figure(cycle, tmp_path / "cycle.unknown-format")
+    assert plt.get_fignums() == figures

@@ -361,7 +361,6 @@ def _player_html(spec, fps, dpi):
     pause, frame steps and a slider."""
     import base64
     import io
-    import uuid
 
     encoded = []
     for im in _indexed_frames(spec, dpi):

@@ -1,10 +1,14 @@
 """Figures written straight to files, head-less (used by the command line).
 
-Each function draws with the Agg backend, saves to ``path`` (creating its folder)
-and closes the figure, so a long-running process does not accumulate figures.
+Each function saves to ``path`` (creating its folder) and closes the figure, so a
+long-running process does not accumulate figures.  In a process that has not
+imported pyplot yet (the command line) they select the Agg backend first, so no
+display is needed; a process that already has pyplot (a notebook, a script drawing
+its own figures) keeps its backend.
 """
 from __future__ import annotations
 
+import sys
 from pathlib import Path
 
 import matplotlib
@@ -14,17 +18,21 @@ __all__ = ["save_cycle_figure", "save_trajectory_figure", "save_trajectory_anima
 
 
 def _pyplot():
-    """pyplot on the non-interactive Agg backend (files only, no display needed)."""
-    matplotlib.use("Agg")
+    """pyplot, on the non-interactive Agg backend unless pyplot was already imported
+    (whose backend, for example a notebook's, is not switched under the user)."""
+    if "matplotlib.pyplot" not in sys.modules:
+        matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     return plt
 
 
 def _save(fig, path, plt):
-    Path(path).parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    try:
+        Path(path).parent.mkdir(parents=True, exist_ok=True)
+        fig.savefig(path, dpi=110)
+    finally:
+        plt.close(fig)
 
 
 def save_cycle_figure(cycle, path):
