@@ -295,3 +295,26 @@ def test_the_other_period_one_gait_is_on_the_short_period_branch(walkers, cycles
     assert gait_branch(c) == "short-period"
     assert c.step_time < cycles["segmented"].step_time
     assert np.max(np.abs(c.multipliers)) > 1.0
+
+
+def test_physical_trajectory_is_in_si_throughout(walkers, cycles):
+    """The SI copy converts time, rates, impacts (impulses in N s, the knee stop's in
+    N m s) and signals (N, N m, m), and says so (``time_unit``), so reprs and plots
+    label it in seconds; converting twice is refused."""
+    w, c = walkers["segmented"], cycles["segmented"]
+    traj = hg.simulate(w, c.state, steps=1)
+    si = w.physical_trajectory(traj)
+    k, force = w.time_scale, w.m1 * w.g
+    assert si.unit_of_time == "s" and traj.unit_of_time == "sqrt(a1/g)" and " s," in repr(si)
+    np.testing.assert_allclose(si.t, traj.t * k)
+    np.testing.assert_allclose(si.x[:, 3:], traj.x[:, 3:] / k)
+    knee, heel = si.impacts
+    np.testing.assert_allclose(knee.impulse, traj.impacts[0].impulse * force * k * [1, 1, w.a1])
+    np.testing.assert_allclose(heel.impulse, traj.impacts[1].impulse * force * k)
+    np.testing.assert_allclose(si.signals["normal_force"], traj.signals["normal_force"] * force)
+    np.testing.assert_allclose(si.signals["knee_torque"], traj.signals["knee_torque"] * force * w.a1)
+    np.testing.assert_allclose(si.signals["swing_foot_height"], traj.signals["swing_foot_height"] * w.a1)
+    # The heel-strike impulse is the jump of the walker's momentum: of order m v (N s).
+    assert 1.0 < np.linalg.norm(heel.impulse) < 100.0
+    with pytest.raises(ValueError, match="already in SI"):
+        w.physical_trajectory(si)

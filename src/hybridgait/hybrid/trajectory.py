@@ -63,7 +63,11 @@ class Trajectory:
     ``status`` is one of :data:`STATUSES` and ``message`` says why it stopped.
     ``signals`` holds model- or controller-specific samples aligned with ``t``
     (e.g. ``cop``, ``grf``, ``torques`` for models with feet).  ``model`` is the
-    walker that produced it (for units, plots, animations and saving).
+    walker that produced it (for units, plots, animations and saving).  ``time_unit``
+    is the unit of ``t`` (and of the rates) when it is not the model's: ``"s"`` on a
+    normalized walker's trajectory converted to SI
+    (:meth:`~hybridgait.models.KneedWalker.physical_trajectory`); None: the model's
+    (:attr:`unit_of_time`).
     """
 
     t: np.ndarray
@@ -78,6 +82,12 @@ class Trajectory:
     nfev: int = 0
     signals: dict = field(default_factory=dict)
     model: object = field(default=None, repr=False, compare=False)
+    time_unit: Optional[str] = None
+
+    @property
+    def unit_of_time(self) -> str:
+        """The unit of ``t``: ``time_unit``, else the model's (``"s"`` if it has none)."""
+        return self.time_unit or getattr(self.model, "time_unit", "s")
 
     @property
     def success(self) -> bool:
@@ -99,15 +109,15 @@ class Trajectory:
         return self.x[:, self.state_names.index(name)]
 
     def __repr__(self):
-        unit = f" {self.model.time_unit}" if hasattr(self.model, "time_unit") else ""
+        unit = f" {self.unit_of_time}" if self.time_unit or hasattr(self.model, "time_unit") else ""
         return (f"Trajectory(status={self.status!r}, steps={self.steps}, samples={len(self.t)}, "
                 f"t=[{self.t[0]:.4g}, {self.t[-1]:.4g}]{unit}, impacts={len(self.impacts)}, "
                 f"state={self.state_names}, message={self.message!r})")
 
     def _repr_html_(self):
-        from .._display import html_table, units_of
+        from .._display import html_table
 
-        t_unit = units_of(self.model)[0]
+        t_unit = self.unit_of_time
         kinds = {}
         for imp in self.impacts:
             kinds[imp.kind] = kinds.get(imp.kind, 0) + 1

@@ -314,19 +314,44 @@ class KneedWalker(Walker):
         L = result.step_length * self.length_scale
         return PhysicalGait(x, t, L, L / t)
 
+    def _signal_scales(self):
+        """SI factor of each normalized signal (forces in m1 g, the torque in m1 g a1,
+        heights in a1)."""
+        force = self.m1 * self.g
+        return {"knee_torque": force * self.a1, "tangential_force": force, "normal_force": force,
+                "swing_foot_height": self.a1}
+
     def physical_trajectory(self, traj):
-        """A copy of a :class:`~hybridgait.hybrid.Trajectory` in SI units: time in s,
-        rates in rad/s (impacts converted too; signals are left normalized)."""
+        """A copy of a :class:`~hybridgait.hybrid.Trajectory` of this walker in SI units:
+        time in s (``time_unit = "s"``), rates in rad/s, impacts (times, states,
+        impulses in N s) and signals (forces in N, the knee torque in N m, the
+        swing-foot height in m) converted; the knee-stop impulse of a knee strike is an
+        angular impulse (N m s).  Positions from ``points`` stay in units of ``a1``
+        (multiply by ``length_scale``)."""
+        if traj.time_unit == "s":
+            raise ValueError("physical_trajectory: the trajectory is already in SI units")
         k = self.time_scale
+        impulse = self.m1 * math.sqrt(self.g * self.a1)  # N s per normalized impulse
 
         def conv(x):
             x = np.array(x, float, copy=True)
             x[..., 3:] /= k
             return x
 
+        def conv_impulse(p):
+            p = np.asarray(p, float) * impulse
+            if p.size == 3:  # knee strike: (F_t, F_n) at the foot, the knee stop's moment
+                p[2] *= self.a1
+            return p
+
         impacts = tuple(dataclasses.replace(i, t=i.t * k, state_minus=conv(i.state_minus),
-                                            state_plus=conv(i.state_plus)) for i in traj.impacts)
-        return dataclasses.replace(traj, t=traj.t * k, x=conv(traj.x), impacts=impacts)
+                                            state_plus=conv(i.state_plus),
+                                            impulse=conv_impulse(i.impulse))
+                        for i in traj.impacts)
+        scales = self._signal_scales()
+        signals = {n: np.asarray(v, float) * scales.get(n, 1.0) for n, v in traj.signals.items()}
+        return dataclasses.replace(traj, t=traj.t * k, x=conv(traj.x), impacts=impacts,
+                                   signals=signals, time_unit="s")
 
     def _f(self, name):
         return getattr(gen, f"{self.stance_leg}_{name}")

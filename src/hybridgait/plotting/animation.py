@@ -180,7 +180,7 @@ def animate(model, traj, *, fps=30, speed=1.0, max_frames=600, follow=None, ax=N
     if not follow:
         ax.set_xlim(allpts[:, 0].min() - 0.2 * height, allpts[:, 0].max() + 0.2 * height)
         ax.set_ylim(y_lo, y_hi)
-    unit = getattr(model, "time_unit", "s")
+    unit = traj.unit_of_time if getattr(traj, "time_unit", None) else getattr(model, "time_unit", "s")
     steps_at = np.array([sum(1 for i in traj.impacts if i.ends_step and i.t <= tk) for tk in times])
 
     def draw(k):

@@ -13,8 +13,11 @@ LINK_STYLES = (dict(ls="-", color="tab:blue"), dict(ls="--", color="tab:orange")
 LINK_LABELS = ("stance leg (1)", "thigh (2)", "shank (3)")
 
 
-def plot_kneed_time_series(traj, *, axes=None, time_unit="sqrt(a1/g)"):
+def plot_kneed_time_series(traj, *, axes=None, time_unit=None):
     """Angles (top) and rates (bottom) of the three links against time (Fig. 5).
+
+    ``time_unit`` labels the axes; default the trajectory's (``sqrt(a1/g)``, or ``s``
+    for :meth:`~hybridgait.models.KneedWalker.physical_trajectory`).
 
     Knee strikes and heel strikes are marked by vertical lines (styles of
     :func:`plot_trajectory`); at each heel strike the curves jump because the legs
@@ -22,6 +25,7 @@ def plot_kneed_time_series(traj, *, axes=None, time_unit="sqrt(a1/g)"):
     """
     if axes is None:
         _, axes = plt.subplots(2, 1, sharex=True, figsize=(8, 6))
+    time_unit = traj.unit_of_time if time_unit is None else time_unit
     ax_a, ax_r = axes
     plot_trajectory(traj, ["th1", "th2", "th3"], ax=ax_a, labels=LINK_LABELS, styles=LINK_STYLES)
     plot_trajectory(traj, ["dth1", "dth2", "dth3"], ax=ax_r, labels=LINK_LABELS, styles=LINK_STYLES)
@@ -32,14 +36,20 @@ def plot_kneed_time_series(traj, *, axes=None, time_unit="sqrt(a1/g)"):
     return axes
 
 
-def plot_kneed_phase_planes(traj, *, axes=None, rate_unit="sqrt(g/a1)"):
+def plot_kneed_phase_planes(traj, *, axes=None, rate_unit=None):
     """Phase planes (angle, rate) of the three links with the impact jumps (Fig. 6).
+
+    ``rate_unit`` labels the rate axes; default from the trajectory's time unit
+    (``sqrt(g/a1)``, or ``rad/s`` for a trajectory in SI units).
 
     The jumps at knee strike and heel strike are drawn as thin dashed connectors
     between the pre- and post-impact states.  Returns the three axes.
     """
     if axes is None:
         _, axes = plt.subplots(1, 3, figsize=(13, 4))
+    if rate_unit is None:
+        unit = traj.unit_of_time
+        rate_unit = "sqrt(g/a1)" if unit == "sqrt(a1/g)" else f"rad/{unit}"
     for k, ax in enumerate(axes):
         plot_phase_portrait(traj, f"th{k + 1}", f"dth{k + 1}", ax=ax, label=LINK_LABELS[k],
                             **LINK_STYLES[k])
