@@ -187,3 +187,20 @@ def test_iterating_analyses_fail_on_the_domain_but_raise_on_bad_options(compass,
     counts = basin.counts()
     assert counts["invalid"] == 3 and counts.get("gait", 0) >= 1
     assert sum(counts.values()) == 15
+
+
+@pytest.mark.parametrize("backend", ["scipy", "fast"])
+def test_rimless_wheel_rolling_back_falls_onto_its_rear_spoke(backend):
+    """Rolling backward, the rear spoke meets the slope at th = alpha: a fall with that
+    reason, with the start's energy (before, the wheel rolled on through the ground to
+    th = 49 rad).  A wheel that reverses in time rolls on forward."""
+    if backend == "fast":
+        pytest.importorskip("numba")
+    rw = hg.RimlessWheel()
+    tr = hg.simulate(rw, [0.0, 1.0], backend=backend)
+    assert tr.status == "fell" and "rear spoke" in tr.message
+    assert tr.x[-1][0] == pytest.approx(rw.alpha, abs=1e-9)
+    assert rw.energy(tr.x[-1]) == pytest.approx(rw.energy([0.0, 1.0]), rel=1e-8)
+    assert hg.simulate(rw, [0.0, 0.2], backend=backend).success
+    with pytest.raises(ValueError, match="rear spoke"):
+        hg.simulate(rw, [rw.alpha, 1.0], backend=backend)

@@ -63,7 +63,7 @@ SPECS = {
         ("common", "legs", "simplest_walker"), "simplest_walker", ("swing",), _LEG_GUARDS,
         ("heel-strike impulse would pull the foot",)),
     "RimlessWheel": KernelSpec(
-        ("common", "rimless_wheel"), "rimless_wheel", ("roll",), (("heel_strike", "fall_backward"),),
+        ("common", "rimless_wheel"), "rimless_wheel", ("roll",), (("heel_strike", "fall_backward", "fall_back_rear_spoke"),),
         ("impulse would pull the spoke",)),
 }
 

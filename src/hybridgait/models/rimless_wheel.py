@@ -132,11 +132,15 @@ class RimlessWheel(Walker):
 
     def validate_state(self, x, name="x0"):
         """The stance spoke must be within (-alpha, alpha]: otherwise another spoke is
-        already below the ground."""
+        already below the ground; at ``th = alpha`` (the rear spoke's tip on the slope)
+        the wheel must not roll backward (``dth <= 0``), into the rear spoke."""
         th = float(x[0])
         if not -self.alpha < th <= self.alpha + 1e-12:
             raise ValueError(f"{name}: th must be in (-alpha, alpha] = ({-self.alpha:.6g}, "
                              f"{self.alpha:.6g}] rad (one spoke on the ground), got {th!r}")
+        if th >= self.alpha - 1e-12 and float(x[1]) > 0.0:
+            raise ValueError(f"{name}: at th = alpha the rear spoke touches the slope; dth must be "
+                             f"<= 0 (rolling forward), got {float(x[1])!r} rad/s")
 
     def _build_hybrid(self):
         p, a = self.p, self.alpha
@@ -146,8 +150,14 @@ class RimlessWheel(Walker):
         strike = Guard("heel_strike", lambda t, x: x[0] + a, direction=-1, reason="spoke strike")
         back = Guard("fall_backward", lambda t, x: x[1], direction=+1, kind="fall",
                      reason="rolled back (not enough energy to pass over the spoke)")
+        # Rolling backward (dth > 0), the rear spoke (at th - 2 alpha) meets the slope at
+        # th = +alpha: the wheel falls back onto it.  Armed only while rolling backward,
+        # so a step's start at th = alpha (rolling forward) can never fire it.
+        rear = Guard("fall_back_rear_spoke", lambda t, x: x[0] - a, direction=+1, kind="fall",
+                     armed=lambda t, x: x[1] > 0.0,
+                     reason="rolled back onto the rear spoke (rolling uphill)")
         jac = lambda t, x: gen.rhs_jacobian(t, x.tolist(), p)  # noqa: E731
-        roll = Phase("roll", self.state_names, rhs, guards=(strike, back), jacobian=jac)
+        roll = Phase("roll", self.state_names, rhs, guards=(strike, back, rear), jacobian=jac)
         tr = Transition("roll", "heel_strike", "roll", lambda t, x: self.spoke_strike(x), ends_step=True,
                         reset_jacobian=lambda t, x: self.spoke_strike_jacobian(x))
         sec = Section(("dth",), reduce=lambda x: np.array([x[1]]),

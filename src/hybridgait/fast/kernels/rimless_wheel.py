@@ -29,19 +29,24 @@ def rw_jac(ph, t, x, p, out):
 
 @_inline
 def rw_guards(ph, t, x, p, out):
-    # RimlessWheel._build_hybrid: spoke strike at th = -alpha (p[5]), then rolling back.
+    # RimlessWheel._build_hybrid: spoke strike at th = -alpha (p[5]), rolling back, and
+    # the rear spoke at th = +alpha.
     out[0] = x[0] + p[5]
     out[1] = x[1]
+    out[2] = x[0] - p[5]
 
 
 @_inline
 def rw_guard(ph, i, t, x, p):
-    return x[0] + p[5] if i == 0 else x[1]
+    if i == 0:
+        return x[0] + p[5]
+    return x[1] if i == 1 else x[0] - p[5]
 
 
 @_jit
 def rw_armed(ph, i, t, x, p):
-    return True
+    # Only the rear-spoke guard has an arming rule: rolling backward.
+    return x[1] > 0.0 if i == 2 else True
 
 
 @_jit
@@ -59,7 +64,7 @@ def rw_reset(ph, i, t, x, p, x_plus, impulse):
     return 0 if sol[4] > 0 else 1
 
 
-PTAB_R = np.array([[2, 2]])
+PTAB_R = np.array([[2, 3]])
 
 
 rhs, jac, guards, armed, reset, embed = rw_rhs, rw_jac, rw_guards, rw_armed, rw_reset, identity_embed
