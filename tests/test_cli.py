@@ -260,3 +260,20 @@ def test_outputs_into_a_missing_directory_are_refused_before_computing(tmp_path)
     assert not (tmp_path / "no_such_dir").exists()
     rc, out, err = run("cycle", "compass", "--save", tmp_path / "c.json")
     assert rc == 0 and out.rstrip().endswith(f"wrote {tmp_path / 'c.json'}")
+
+
+def test_sweep_resumes_from_its_results_file_and_fails_without_cycles(tmp_path, capsys):
+    """``--results-file`` makes a CLI sweep resumable (the rerun reads the finished lines
+    and gives the same table); a file of another grid is refused (exit 2); a sweep in
+    which no grid point has a cycle exits 1."""
+    f = tmp_path / "lines.jsonl"
+    args = ["sweep", "simplest", "--grid", "gamma=0.008:0.010:3", "--json", "--no-progress",
+            "--results-file", str(f)]
+    assert cli.main(args) == 0
+    first = json.loads(capsys.readouterr().out)["rows"]
+    stored = f.read_text()
+    assert cli.main(args) == 0 and f.read_text() == stored  # nothing recomputed
+    assert json.loads(capsys.readouterr().out)["rows"] == first
+    other = ["sweep", "simplest", "--grid", "gamma=0.008:0.010:2", "--no-progress", "--results-file", str(f)]
+    assert cli.main(other) == 2 and "another sweep" in capsys.readouterr().err
+    assert cli.main(["sweep", "compass", "--grid", "gamma=0.4:0.5:2", "--no-progress"]) == 1

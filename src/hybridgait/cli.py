@@ -441,8 +441,8 @@ def cmd_sweep(args, extra):
     try:
         table = sweep(model, grids, period=args.period, tol=_tolerances(args), executor=executor,
                       max_workers=args.workers, progress=not args.no_progress, backend=args.backend,
-                      controller=_controller(model))
-    except ValueError as exc:
+                      controller=_controller(model), results_file=args.results_file)
+    except (ValueError, FileNotFoundError) as exc:
         raise CliError(str(exc)) from None
     finally:
         if executor is not None:
@@ -464,7 +464,7 @@ def cmd_sweep(args, extra):
     if not args.json and not args.out:
         text = table.to_string(max_rows=40) + "\n" + text
     _emit(args, payload, text)
-    return 0
+    return 0 if n_ok else 1  # no grid point with a cycle: a failed computation
 
 
 def cmd_terrain(args, extra):
@@ -629,6 +629,8 @@ def _parser():
     sp.add_argument("--workers", type=int, default=1, help="processes (1: in this process)")
     sp.add_argument("--out", help="write the table (.json, .npz, .h5 or .csv)")
     sp.add_argument("--plot", help="stability map (2-D) or step time (1-D) figure")
+    sp.add_argument("--results-file", dest="results_file",
+                    help="JSON-lines file of finished grid lines: a rerun resumes from it")
     sp.add_argument("--no-progress", action="store_true", dest="no_progress")
     sp.set_defaults(func=cmd_sweep)
 

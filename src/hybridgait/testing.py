@@ -65,9 +65,9 @@ def cycle_tolerances(reference, tol=None, *, factor=10.0):
     -------
     dict with keys ``state``, ``step_time``, ``step_length``, ``multipliers``.
     """
-    from .hybrid.tolerances import DEFAULT_TOLERANCES
+    from .hybrid.tolerances import resolve_tol
 
-    tol = DEFAULT_TOLERANCES if tol is None else tol
+    tol = resolve_tol(tol)
     if not factor > 0:
         raise ValueError(f"factor must be > 0, got {factor!r}")
     J = np.asarray(reference.jacobian, float)
@@ -175,7 +175,7 @@ class GoldenCycles:
         import pytest
 
         from . import __version__
-        from .hybrid.tolerances import DEFAULT_TOLERANCES
+        from .hybrid.tolerances import resolve_tol
         from .io import load, save
 
         if name is None:
@@ -190,7 +190,7 @@ class GoldenCycles:
                             f"'pytest {self.nodeid} --hybridgait-regen' locally and commit it")
             import scipy
 
-            t = DEFAULT_TOLERANCES if tol is None else tol
+            t = resolve_tol(tol)
             path.parent.mkdir(parents=True, exist_ok=True)  # the golden directory, on first use
             save(cycle, path, metadata={"provenance": {
                 "written_by": self.nodeid, "hybridgait_version": __version__,

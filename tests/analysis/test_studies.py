@@ -172,3 +172,33 @@ def test_kneed_walker_jacobian_through_knee_strike_and_locked_phase():
 
     R = (4 * central(1e-4) - central(2e-4)) / 3
     assert np.max(np.abs(R - J)) < 1e-8
+
+
+def test_sweep_refuses_a_results_file_of_another_grid_and_bad_input_early(tmp_path):
+    """A results file holding lines this sweep does not have (a larger grid, the other
+    continuation setting) is refused rather than mixed into the table; grid values
+    outside a parameter's range, a bad period or worker count and a missing directory
+    raise before any computation."""
+    w = hg.CompassGait()
+    ex = ThreadPoolExecutor(1)
+    f = tmp_path / "lines.jsonl"
+    full = sweep(w, {"gamma": [0.03, 0.04, 0.05, 0.06]}, continuation=False, executor=ex,
+                 results_file=f, progress=False)
+    assert len(full) == 4
+    for kw in (dict(params={"gamma": [0.03, 0.04]}, continuation=False),
+               dict(params={"gamma": [0.03, 0.04, 0.05, 0.06]}, continuation=True)):
+        with pytest.raises(ValueError, match="another sweep"):
+            sweep(w, executor=ex, results_file=f, progress=False, **kw)
+    again = sweep(w, {"gamma": [0.03, 0.04, 0.05, 0.06]}, continuation=False, executor=ex,
+                  results_file=f, progress=False)
+    assert again.equals(full)
+    for kw, match in ((dict(params={"gamma": [0.05, 5.0]}), "outside the range of gamma"),
+                      (dict(params={"gamma": ["a"]}), "finite numbers"),
+                      (dict(params={"gamma": [0.05]}, period=0), "period"),
+                      (dict(params={"gamma": [0.05]}, max_workers=0), "max_workers"),
+                      (dict(params={"gamma": [0.05]}, tol=1e-8), "Tolerances")):
+        with pytest.raises(ValueError, match=match):
+            sweep(w, executor=ex, progress=False, **kw)
+    with pytest.raises(FileNotFoundError, match="directory"):
+        sweep(w, {"gamma": [0.05]}, results_file=tmp_path / "missing" / "x.jsonl", progress=False)
+    ex.shutdown()

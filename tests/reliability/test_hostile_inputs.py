@@ -232,3 +232,40 @@ def test_tied_parameters_are_refused_with_the_setter_hint():
         continue_cycles(k, "mu1", start=cycle, stop=0.8)
     with pytest.raises(ValueError, match="beta1 cannot be changed on its own"):
         sweep(k, {"beta1": [0.3, 0.4]}, progress=False)
+
+
+def test_a_bare_number_for_tol_and_a_non_finite_start_time_are_refused():
+    """``tol`` must be a Tolerances everywhere (a bare number failed deep inside with an
+    AttributeError); a NaN start time hung the driver and an infinite one reported
+    'no impact': both are refused."""
+    from hybridgait.analysis import step_jacobian
+    from hybridgait.analysis.markov import markov_mfpt
+    from hybridgait.analysis.terrain import DiscreteSlopes
+
+    m = hg.CompassGait()
+    c = hg.find_limit_cycle(m)
+    for call in (lambda: hg.find_limit_cycle(m, tol=1e-8), lambda: step_jacobian(m, c.state, tol=1e-6),
+                 lambda: markov_mfpt(m, c, terrain=DiscreteSlopes.gaussian(0.01, 3), tol=1e-8), lambda: hg.step_map(m, c.state, tol=1e-8)):
+        with pytest.raises(ValueError, match="Tolerances"):
+            call()
+    for t0 in (math.nan, math.inf, "a", None):
+        for call in (lambda: hg.simulate(m, c.state, t0=t0), lambda: hg.step_map(m, c.state, t0=t0),
+                     lambda: step_jacobian(m, c.state, t0=t0)):
+            with pytest.raises(ValueError, match="t0"):
+                call()
+
+
+def test_markov_chain_mesh_options_are_checked():
+    """A negative or non-numeric span_factor gave a wrong MFPT or a numpy error; a float
+    mesh size a TypeError."""
+    from hybridgait.analysis.markov import markov_mfpt
+    from hybridgait.analysis.terrain import DiscreteSlopes
+
+    rw = hg.RimlessWheel()
+    c = hg.find_limit_cycle(rw)
+    t = DiscreteSlopes.gaussian(0.02, 3)
+    for kw, match in ((dict(span_factor=-1.0), "span_factor"), (dict(span_factor="x"), "span_factor"),
+                      (dict(span_factor=math.nan), "span_factor"), (dict(mesh=5.0), "mesh"),
+                      (dict(mesh=True), "mesh")):
+        with pytest.raises(ValueError, match=match):
+            markov_mfpt(rw, c, terrain=t, workers=1, **{"mesh": 5, **kw})

@@ -15,7 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..hybrid.tolerances import DEFAULT_TOLERANCES, Tolerances
+from ..hybrid.tolerances import Tolerances, resolve_tol
 from .step_map import StepResult, step_map
 
 __all__ = ["MapError", "step_map_error"]
@@ -76,7 +76,7 @@ def step_map_error(model, x, *, tol=None, factor=100.0, controller=None, backend
         A failed map (a fall, or a different outcome at the two tolerances) is reported
         in ``success`` and ``message``, not raised.
     """
-    tol = DEFAULT_TOLERANCES if tol is None else tol
+    tol = resolve_tol(tol)
     if not isinstance(tol, Tolerances):
         raise ValueError(f"tol must be a Tolerances, got {type(tol).__name__}")
     if not (isinstance(factor, (int, float)) and not isinstance(factor, bool) and factor > 1

@@ -21,7 +21,7 @@ import numpy as np
 
 from ..hybrid.simulate import simulate
 from ..hybrid.model import DomainError, InvalidStateError
-from ..hybrid.tolerances import DEFAULT_TOLERANCES
+from ..hybrid.tolerances import resolve_tol
 from .diagram import attractor_period
 from .sweep import _fresh, default_executor
 
@@ -160,7 +160,7 @@ def basin_of_attraction(model, cycle, *, axes=(0, 1), span=(0.1, 0.5), n=(21, 21
         raise ValueError(f"axes must be two different indices in [0, {sec.dim}), got {axes!r}")
     if executor is not None and not (isinstance(executor, Executor) or hasattr(executor, "submit")):
         raise ValueError(f"executor must be a concurrent.futures.Executor, got {type(executor).__name__}")
-    tol = DEFAULT_TOLERANCES if tol is None else tol
+    tol = resolve_tol(tol)
     z_star = sec.reduce(cycle.state)
     xs = z_star[i] + np.linspace(-span[0], span[0], n[0])
     ys = z_star[j] + np.linspace(-span[1], span[1], n[1])

@@ -42,7 +42,7 @@ from scipy.optimize import brentq
 
 from .._progress import progress_bar
 from ..hybrid.model import DomainError, InvalidStateError
-from ..hybrid.tolerances import DEFAULT_TOLERANCES
+from ..hybrid.tolerances import resolve_tol
 from .jacobian import section_map_jacobian
 from .limit_cycle import LimitCycle, find_limit_cycle, section_map
 
@@ -494,7 +494,7 @@ def continue_cycles(model, param, *, start, stop, method="pseudo-arclength", ste
     from ..hybrid.simulate import check_model, check_options
 
     check_model(model)
-    tol = DEFAULT_TOLERANCES if tol is None else tol
+    tol = resolve_tol(tol)
     if controller is None:
         p0 = check_param(model, param, setter)
     else:
@@ -714,7 +714,7 @@ def switch_branch(model, param, bifurcation, *, stop, amplitudes=(1e-3, 3e-3, 1e
     """
     if bifurcation.kind != "period_doubling":
         raise ValueError(f"bifurcation must be a period doubling, got {bifurcation.kind!r}")
-    tol = DEFAULT_TOLERANCES if tol is None else tol
+    tol = resolve_tol(tol)
     setter = kwargs.get("setter")
     check_param(model, param, setter)
     c0 = bifurcation.cycle

@@ -17,7 +17,7 @@ import numpy as np
 from .._progress import progress_bar
 from ..hybrid.model import DomainError, InvalidStateError
 from ..hybrid.simulate import check_state, simulate
-from ..hybrid.tolerances import DEFAULT_TOLERANCES
+from ..hybrid.tolerances import resolve_tol
 from .continuation import check_param, set_params
 
 __all__ = ["BifurcationDiagram", "bifurcation_diagram", "attractor_period"]
@@ -155,7 +155,7 @@ def bifurcation_diagram(model, param, values, *, x0=None, transient=100, record=
     for name, v in (("transient", transient), ("record", record), ("max_period", max_period)):
         if not (isinstance(v, (int, np.integer)) and v >= (0 if name == "transient" else 1)):
             raise ValueError(f"{name} must be a non-negative integer (record, max_period >= 1), got {v!r}")
-    tol = DEFAULT_TOLERANCES if tol is None else tol
+    tol = resolve_tol(tol)
     m0 = set_params(model, {param: values[0]}, setter)
     x = m0.default_guess() if x0 is None else check_state(m0, x0, "x0")
     out = {k: [] for k in ("T", "L", "V", "P", "S", "M", "X")}

@@ -34,9 +34,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..hybrid.integrate import integrate_phase
-from ..hybrid.simulate import check_state
+from ..hybrid.simulate import check_start_time, check_state
 from ..hybrid.model import DomainError, InvalidStateError
-from ..hybrid.tolerances import DEFAULT_TOLERANCES
+from ..hybrid.tolerances import resolve_tol
 
 __all__ = ["StepJacobian", "step_jacobian", "section_map_jacobian", "fd_jacobian"]
 
@@ -157,7 +157,7 @@ def step_jacobian(model, x, *, seed=None, tol=None, method="DOP853", controller=
     StepJacobian
         A fall or failure is reported in ``status``; ``jacobian`` is NaN then.
     """
-    tol = DEFAULT_TOLERANCES if tol is None else tol
+    tol = resolve_tol(tol)
     x = check_state(model, x, "x")
     n = x.size
     seed = np.eye(n) if seed is None else np.asarray(seed, float).reshape(n, -1)
@@ -167,7 +167,7 @@ def step_jacobian(model, x, *, seed=None, tol=None, method="DOP853", controller=
     ph = hs.phases[name]
     xp = ph.from_full(x)
     Phi = fd_jacobian(ph.from_full, x) @ seed if ph.restrict is not None else seed.copy()
-    t, nfev, limit = float(t0), 0, model.max_step_time
+    t, nfev, limit = check_start_time(t0), 0, model.max_step_time
     length = 0.0  # advanced by the footfalls inside the step (a stride's first heel strike)
 
     def fail(status, message):

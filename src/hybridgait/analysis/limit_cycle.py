@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..hybrid.model import DomainError, InvalidStateError
-from ..hybrid.tolerances import DEFAULT_TOLERANCES
+from ..hybrid.tolerances import resolve_tol
 from .step_map import StepResult, step_map
 
 __all__ = ["LimitCycle", "find_limit_cycle", "section_map", "section_jacobian"]
@@ -133,7 +133,7 @@ def section_jacobian(model, z, *, period=1, tol=None, method="DOP853", controlle
 
     Returns None if a perturbed map fails (the gait is at the edge of existence).
     """
-    tol = DEFAULT_TOLERANCES if tol is None else tol
+    tol = resolve_tol(tol)
     z = np.asarray(z, float)
     d = z.size
     Jac = np.empty((d, d))
@@ -212,7 +212,7 @@ def find_limit_cycle(model, guess=None, *, period=1, tol=None, method="DOP853", 
 
     check_model(model)
     check_options(backend, method)
-    tol = DEFAULT_TOLERANCES if tol is None else tol
+    tol = resolve_tol(tol)
     if not (isinstance(period, (int, np.integer)) and period >= 1):
         raise ValueError(f"period must be an integer >= 1, got {period!r}")
     if jacobian not in ("variational", "fd"):

@@ -75,7 +75,7 @@ from itertools import product
 import numpy as np
 
 from ..hybrid.simulate import check_options
-from ..hybrid.tolerances import DEFAULT_TOLERANCES
+from ..hybrid.tolerances import resolve_tol
 from .step_map import step_map
 from .terrain import DiscreteSlopes, _check_count, _check_cycle_model, _check_model, gait_sensitivity
 
@@ -636,7 +636,7 @@ def markov_mfpt(model, cycle, *, terrain, mesh="reachable", span=None, span_fact
     _check_count("workers", workers)
     if interpolation not in ("barycentric", "nearest"):
         raise ValueError(f"interpolation must be 'barycentric' or 'nearest', got {interpolation!r}")
-    tol = DEFAULT_TOLERANCES if tol is None else tol
+    tol = resolve_tol(tol)
     dev = np.asarray(terrain.deviations)
     R = dev.size
     chain = _Chain(model, dev, np.asarray(terrain.probabilities), [_section_at(model, v) for v in dev],
@@ -684,9 +684,18 @@ def markov_mfpt(model, cycle, *, terrain, mesh="reachable", span=None, span_fact
             raise ValueError("radius, refine and max_points set the reachable-set mesh; a rectangular "
                              "mesh (mesh=int) takes span or span_factor")
         refine = 0
-        n = (mesh,) * d if isinstance(mesh, (int, np.integer)) else tuple(mesh)
-        if len(n) != d or not all(isinstance(k, (int, np.integer)) and k >= 2 for k in n):
+        try:
+            n = (mesh,) * d if isinstance(mesh, (int, np.integer)) else tuple(mesh)
+        except TypeError:
+            n = ()
+        if len(n) != d or not all(isinstance(k, (int, np.integer)) and not isinstance(k, bool)
+                                  and k >= 2 for k in n):
             raise ValueError(f"mesh must be {mesh_kinds}, got {mesh!r}")
+        if span is None and not (isinstance(span_factor, (int, float, np.integer, np.floating))
+                                 and not isinstance(span_factor, bool) and math.isfinite(span_factor)
+                                 and span_factor > 0):
+            raise ValueError(f"span_factor must be a finite number > 0 (standard deviations of the "
+                             f"stationary spread), got {span_factor!r}")
         if span is None:
             sd = np.sqrt(np.maximum(np.diag(_stationary_cov(model, cycle, terrain, zs, tol)), 0.0))
             span = np.maximum(span_factor * sd, 1e-6 * np.maximum(1.0, np.abs(zs)))

@@ -6,7 +6,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..hybrid.simulate import simulate
-from ..hybrid.tolerances import DEFAULT_TOLERANCES
+from ..hybrid.tolerances import resolve_tol
 
 __all__ = ["StepResult", "step_map", "map_length"]
 
@@ -69,7 +69,7 @@ def step_map(model, x, *, tol=None, method="DOP853", controller=None, backend="s
     ``status``, never raised.  ``validate=False`` skips the model's physical check of
     ``x`` (see :func:`~hybridgait.simulate`).
     """
-    tol = DEFAULT_TOLERANCES if tol is None else tol
+    tol = resolve_tol(tol)
     if backend == "fast":
         if isinstance(model, type):
             from ..hybrid.simulate import check_model

@@ -32,7 +32,7 @@ from pathlib import Path
 import numpy as np
 
 from ..hybrid.model import DomainError, InvalidStateError
-from ..hybrid.tolerances import DEFAULT_TOLERANCES
+from ..hybrid.tolerances import resolve_tol
 from .continuation import _closed_loop_param, _system_at, check_changeable, check_param
 from .limit_cycle import find_limit_cycle
 from .step_map import step_map
@@ -156,7 +156,7 @@ def _check_record(path, key, rows, names, points):
     place in the grid, and a file written by another sweep would mix two studies."""
     stored = [tuple(r[n] for n in names) if all(n in r for n in names) else None for r in rows]
     if stored != [tuple(float(v) for v in p) for p in points]:
-        raise ValueError(f"results_file {str(path)!r} holds line {key!r} of a different sweep "
+        raise ValueError(f"results_file {str(path)!r} holds line {key!r} of another sweep "
                          f"(parameters {names} at other values); use a new file for this grid")
 
 
@@ -236,14 +236,36 @@ def sweep(model, params, *, start=None, period=1, continuation=True, executor=No
     for i, n in enumerate(names):
         check_changeable(model, controller, n, None if kinds is None else kinds[i], base[i], setter)
     grids = []
-    for n in names:
-        v = np.asarray(params[n], float).ravel()
+    for i, n in enumerate(names):
+        try:
+            v = np.asarray(params[n], float).ravel()
+        except (TypeError, ValueError):
+            v = np.array([np.nan])
         if v.size == 0 or not np.all(np.isfinite(v)):
-            raise ValueError(f"params[{n!r}] must be a non-empty sequence of finite numbers")
+            raise ValueError(f"params[{n!r}] must be a non-empty sequence of finite numbers, "
+                             f"got {params[n]!r}")
+        # Each value alone (the others at the base model's): outside the parameter's
+        # range is bad input, raised now; a combination of two values the model refuses
+        # is a grid point without a gait (an "invalid" row).
+        for value in np.unique(v):
+            try:
+                _system_at(model, controller, (n,), None if kinds is None else (kinds[i],),
+                           (float(value),), setter)
+            except ValueError as exc:
+                raise ValueError(f"params[{n!r}] holds {float(value)!r}, outside the range of "
+                                 f"{n}: {exc}") from None
         grids.append(v)
     if executor is not None and not isinstance(executor, Executor) and not hasattr(executor, "submit"):
         raise ValueError(f"executor must be a concurrent.futures.Executor, got {type(executor).__name__}")
-    tol = DEFAULT_TOLERANCES if tol is None else tol
+    if max_workers is not None and not (isinstance(max_workers, (int, np.integer))
+                                        and not isinstance(max_workers, bool) and max_workers >= 1):
+        raise ValueError(f"max_workers must be an integer >= 1 or None, got {max_workers!r}")
+    if not (isinstance(period, (int, np.integer)) and not isinstance(period, bool) and period >= 1):
+        raise ValueError(f"period must be an integer >= 1, got {period!r}")
+    path = Path(results_file) if results_file is not None else None
+    if path is not None and not path.parent.is_dir():
+        raise FileNotFoundError(f"results_file {str(path)!r}: its directory does not exist")
+    tol = resolve_tol(tol)
     seed = None
     if continuation:
         if start is None:
@@ -269,10 +291,17 @@ def sweep(model, params, *, start=None, period=1, continuation=True, executor=No
         stage1 = {"spine_down": ([(grids[0][i], b1) for i in down], seed),
                   "spine_up": ([(grids[0][i], b1) for i in up], seed)}
 
+    keys = set(stage1)
+    if continuation and len(names) == 2:
+        keys |= {f"line{i}_{d}" for i in range(grids[0].size) for d in ("down", "up")}
     done = {}
-    path = Path(results_file) if results_file is not None else None
     if path is not None and path.exists():
         done = _read_results(path)
+        foreign = sorted(set(done) - keys)
+        if foreign:
+            raise ValueError(f"results_file {str(path)!r} holds lines {foreign[:3]} that this sweep "
+                             "does not have: it was written by another sweep (another grid, "
+                             "continuation setting or dimension); use a new file for this grid")
 
     total = int(np.prod([g.size for g in grids])) + (grids[0].size if continuation and len(names) == 2 else 0)
     bar = None

@@ -47,7 +47,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..hybrid.simulate import check_options, check_state
-from ..hybrid.tolerances import DEFAULT_TOLERANCES
+from ..hybrid.tolerances import resolve_tol
 from .jacobian import fd_jacobian
 from .step_map import StepResult, step_map
 
@@ -343,7 +343,7 @@ def gait_sensitivity(model, cycle, *, indicators=INDICATORS, tol=None, method="D
     s = check_state(model, getattr(cycle, "state", cycle), "cycle")
     indicators = _indicator_names(indicators)
     rows = _indicator_index(model, indicators)
-    tol = DEFAULT_TOLERANCES if tol is None else tol
+    tol = resolve_tol(tol)
     n = s.size
     if not hasattr(cycle, "success"):  # a bare state: it must be the gait's
         r = step_map(model, s, tol=tol, method=method, backend=backend)

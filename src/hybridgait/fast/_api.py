@@ -9,8 +9,8 @@ from functools import lru_cache
 import numpy as np
 
 from ..analysis.step_map import StepResult, map_length
-from ..hybrid.simulate import _system, check_state, prepare_run, state_check
-from ..hybrid.tolerances import DEFAULT_TOLERANCES
+from ..hybrid.simulate import _system, check_start_time, check_state, prepare_run, state_check
+from ..hybrid.tolerances import DEFAULT_TOLERANCES, resolve_tol
 from ..hybrid.trajectory import Impact, Trajectory
 from ._registry import spec_for
 
@@ -430,7 +430,7 @@ def step_map_fast(model, x, *, tol=None, method="DOP853", controller=None, t0=0.
     """
     if method != "DOP853":
         _check_options(method, np.inf, controller, ())
-    tol = DEFAULT_TOLERANCES if tol is None else tol
+    tol = resolve_tol(tol)
     b = bind(model, controller)
     nf = b.nf
     x = np.asarray(x, dtype=float)
@@ -440,7 +440,7 @@ def step_map_fast(model, x, *, tol=None, method="DOP853", controller=None, t0=0.
     check = b.check if validate else 0
     if validate and b.validate is not None and not check:
         b.validate(x, "x0")
-    t0 = float(t0)
+    t0 = t0 if type(t0) is float and math.isfinite(t0) else check_start_time(t0)
     # _to_kernel inlined for the common case (a full-width contiguous state): this is
     # the per-map path, where every call and dtype check counts.
     xin = x if b.restrict is None else np.asarray(b.restrict(x), float)
@@ -512,7 +512,7 @@ def section_map_jacobian_fast(model, z, *, period=1, tol=None, controller=None):
     norm sees only the state), so ``P^period(z)`` is the section map of
     ``step_map(..., backend="fast")``.  Returns ``(None, None)`` when the map fails.
     """
-    tol = DEFAULT_TOLERANCES if tol is None else tol
+    tol = resolve_tol(tol)
     b = bind(model, controller)
     hs = b.hs
     sec = hs.section
@@ -610,7 +610,7 @@ def iter_step_map_batch(model, states, *, params=None, steps=1, keep=1, tol=None
     """Stream :func:`step_map_batch` in chunks of ``chunk`` rows: yields
     ``(start, BatchResult)`` in order, so that memory stays ``O(chunk)``."""
     require()
-    tol = DEFAULT_TOLERANCES if tol is None else tol
+    tol = resolve_tol(tol)
     X = np.atleast_2d(np.asarray(states, dtype=float))
     N, n = X.shape
     if n != len(model.state_names):

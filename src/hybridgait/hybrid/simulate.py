@@ -7,7 +7,7 @@ import numpy as np
 
 from .integrate import integrate_phase
 from .model import DomainError, InvalidStateError
-from .tolerances import DEFAULT_TOLERANCES, Tolerances
+from .tolerances import Tolerances, resolve_tol
 from .trajectory import Impact, Trajectory
 
 __all__ = ["simulate", "check_state", "check_model", "check_options", "prepare_run"]
@@ -38,6 +38,16 @@ def check_options(backend="scipy", method="DOP853", method_name="method"):
         raise ValueError(f"{method_name} must be one of {sorted(METHODS)}, got {method!r}")
     if backend == "fast" and method != "DOP853":
         raise ValueError(f"backend='fast' integrates with DOP853 only, got {method_name}={method!r}")
+
+
+def check_start_time(t0) -> float:
+    """``t0`` as a float; ``ValueError`` unless it is a finite real number (a NaN start
+    time would never reach a step's time limit)."""
+    if (isinstance(t0, bool) or not isinstance(t0, (int, float, np.integer, np.floating))
+            or not math.isfinite(t0)):
+        raise ValueError(f"t0 must be a finite real number (start time, model time units), "
+                         f"got {t0!r}")
+    return float(t0)
 
 
 def state_check(model):
@@ -88,13 +98,10 @@ def prepare_run(model, hs, x0, steps, tol, phase, max_step_time, validate=True, 
     """
     if not (isinstance(steps, (int, np.integer)) and steps >= 1):
         raise ValueError(f"steps must be an integer >= 1, got {steps!r}")
-    tol = DEFAULT_TOLERANCES if tol is None else tol
+    tol = resolve_tol(tol)
     x0 = check_state(model, x0, validate=validate)
     phase_names = tuple(hs.phases)
-    if (isinstance(t0, bool) or not isinstance(t0, (int, float, np.integer, np.floating))
-            or not math.isfinite(t0)):
-        raise ValueError(f"t0 must be a finite real number (start time, model time units), "
-                         f"got {t0!r}")
+    check_start_time(t0)
     name = hs.start_phase(t0) if phase is None else phase
     if name not in hs.phases:
         raise ValueError(f"phase must be one of {phase_names}, got {name!r}")

@@ -3,7 +3,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, replace
 
-__all__ = ["Tolerances", "DEFAULT_TOLERANCES"]
+__all__ = ["Tolerances", "DEFAULT_TOLERANCES", "resolve_tol"]
 
 
 @dataclass(frozen=True)
@@ -82,3 +82,14 @@ class Tolerances:
 
 
 DEFAULT_TOLERANCES = Tolerances()
+
+
+def resolve_tol(tol) -> Tolerances:
+    """``tol``, or :data:`DEFAULT_TOLERANCES` for None; ``ValueError`` for anything that
+    is not a :class:`Tolerances` (a bare number is ambiguous: ``rtol``? ``newton``?)."""
+    if tol is None:
+        return DEFAULT_TOLERANCES
+    if not isinstance(tol, Tolerances):
+        raise ValueError(f"tol must be a hybridgait.Tolerances (e.g. Tolerances(rtol=1e-9)) or None, "
+                         f"got {type(tol).__name__} {tol!r}")
+    return tol
