@@ -90,6 +90,6 @@ def resolve_tol(tol) -> Tolerances:
     if tol is None:
         return DEFAULT_TOLERANCES
     if not isinstance(tol, Tolerances):
-        raise ValueError(f"tol must be a hybridgait.Tolerances (e.g. Tolerances(rtol=1e-9)) or None, "
+        raise ValueError(f"tol must be a Tolerances (hybridgait.Tolerances(rtol=1e-9, ...)) or None, "
                          f"got {type(tol).__name__} {tol!r}")
     return tol
