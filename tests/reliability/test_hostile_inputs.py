@@ -269,3 +269,22 @@ def test_markov_chain_mesh_options_are_checked():
                       (dict(mesh=True), "mesh")):
         with pytest.raises(ValueError, match=match):
             markov_mfpt(rw, c, terrain=t, workers=1, **{"mesh": 5, **kw})
+
+
+@pytest.mark.parametrize("model", [hg.CompassGait(gamma=0.0), hg.SimplestWalker(gamma=0.0),
+                                   hg.RimlessWheel(gamma=0.0), hg.KneedWalker(gamma=0.0),
+                                   hg.AsymmetricCompassGait(gamma=-0.01)])
+def test_no_passive_gait_on_level_or_uphill_ground(model):
+    """Impacts dissipate energy that only a downhill slope restores: at gamma <= 0 there
+    is no gait.  Newton used to converge there (the compass gait at 0: a 0.5 mm shuffle
+    whose residual fell below the absolute Newton tolerance, 'stable')."""
+    c = hg.find_limit_cycle(model)
+    assert not c.success and "no passive gait" in c.message
+
+
+def test_continuation_towards_level_ground_ends_before_it():
+    w = hg.SimplestWalker(gamma=0.002)
+    b = continue_cycles(w, "gamma", start=hg.find_limit_cycle(w), stop=-0.001, step=0.0005)
+    assert b.status == "parameter_limit" and "no passive gait" in b.message
+    assert np.all(b.values > 0) and b.values[-1] < 1e-5
+    assert all(c.success for c in b.cycles)

@@ -278,6 +278,10 @@ class _InvalidParameter(ValueError):
     """A parameter value the model (or controller) rejects, met during continuation."""
 
 
+class _NoGait(_InvalidParameter):
+    """A valid model at which no gait can exist (a slope-powered walker at gamma <= 0)."""
+
+
 class _Problem:
     """``F(z, p)`` and its derivatives for one model, parameter and period.
 
@@ -310,10 +314,14 @@ class _Problem:
         models), see :func:`_system_at`."""
         def make():
             try:
-                return _system_at(self.model, self.controller, (self.param,), (self.kind,), (p,),
+                m, c = _system_at(self.model, self.controller, (self.param,), (self.kind,), (p,),
                                   self.setter)
             except ValueError as exc:
                 raise _InvalidParameter(str(exc)) from None
+            if c is None and getattr(m, "slope_powered", False) and not m.gamma > 0:
+                raise _NoGait(f"no passive gait at gamma = {m.gamma:g} rad <= 0 (level or uphill "
+                              "ground)")
+            return m, c
 
         return self._cached(("system", float(p)), make)
 
@@ -534,6 +542,8 @@ def continue_cycles(model, param, *, start, stop, method="pseudo-arclength", ste
     check_changeable(model, controller, param, prob.kind, p0, setter, direction)
     try:
         prob.system_at(stop)
+    except _NoGait:  # a valid model without a gait: the branch ends before it, a result
+        pass
     except _InvalidParameter as exc:
         raise ValueError(f"stop = {stop!r} is not a valid value of {param}: {exc}") from None
     u = np.r_[prob.section_at(p0).reduce(start.state), p0]

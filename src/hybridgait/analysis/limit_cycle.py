@@ -221,11 +221,15 @@ def find_limit_cycle(model, guess=None, *, period=1, tol=None, method="DOP853", 
                                      and max_iter >= 1):
         raise ValueError(f"max_iter must be an integer >= 1, got {max_iter!r}")
     max_iter = tol.max_newton if max_iter is None else int(max_iter)
-    x0 = model.default_guess() if guess is None else check_state(model, guess, "guess")
     hs = model.hybrid if controller is None else model.hybrid_system(controller=controller)
     sec = hs.section
     names = tuple(model.state_names)
     d = sec.dim
+    if controller is None and getattr(model, "slope_powered", False) and not model.gamma > 0:
+        return _failed(f"no passive gait on level or uphill ground (gamma = {model.gamma:g} rad): the "
+                       "impacts dissipate energy that only a downhill slope restores", 0, d, period,
+                       names, model=model)
+    x0 = model.default_guess() if guess is None else check_state(model, guess, "guess")
     kw = dict(period=period, tol=tol, method=method, controller=controller, backend=backend)
     z = sec.reduce(x0)
     fz, steps = section_map(model, z, **kw)

@@ -128,6 +128,7 @@ class PointFootWalker(Walker):
     """
 
     _gen = None
+    slope_powered = True
     state_names = STATE
     slope_angles = ("th_st", "th_sw")
     #: Segments drawn by stick-figure plots and animations (pairs of point names).

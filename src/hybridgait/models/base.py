@@ -49,7 +49,12 @@ class Walker:
     #: walkers' absolute link angles); empty for a model whose state is not tied to a
     #: slope.  :meth:`on_ramp` and the terrain analysis use it.
     slope_angles: tuple = ()
-    #: Parameters that scale like an acceleration (g): unchanged by ``scaled``.
+    #: A passive walker powered by its slope ``gamma`` alone: its impacts dissipate
+    #: energy that only a downhill slope restores, so no gait exists for ``gamma <= 0``
+    #: (``find_limit_cycle`` says so instead of converging to a vanishing shuffle, and
+    #: continuation stops there).  Ramps of any slope remain valid for single steps
+    #: (terrain).
+    slope_powered: bool = False
     time_unit = "s"
     length_unit = "m"
 

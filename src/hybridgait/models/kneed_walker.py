@@ -190,6 +190,7 @@ class KneedWalker(Walker):
     slope_angles = ("th1", "th2", "th3")
     length_fields = ("a1",)
     links = (("stance_foot", "hip"), ("hip", "swing_knee"), ("swing_knee", "swing_foot"))
+    slope_powered = True
     time_unit = "sqrt(a1/g)"
     length_unit = "a1"
 

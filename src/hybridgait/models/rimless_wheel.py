@@ -47,6 +47,7 @@ class RimlessWheel(Walker):
 
     state_names = ("th", "dth")
     slope_angles = ("th",)
+    slope_powered = True
     length_fields = ("l",)
     links = (("stance_foot", "hub"), ("hub", "front_foot"))
 
