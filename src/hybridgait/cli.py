@@ -392,7 +392,7 @@ def cmd_continue(args, extra):
                                                ("step_time", "step_length", "speed", "stable")},
                                spectral_radius=_num(c.spectral_radius))
                           for v, c in zip(branch.values, branch.cycles)],
-               "bifurcations": [{"kind": b.kind, "value": _num(b.value),
+               "bifurcations": [{"kind": b.kind, "value": _num(b.value), "located": bool(b.located),
                                  "multipliers": [_complex(m) for m in b.cycle.multipliers]}
                                 for b in branch.bifurcations]}
     text = repr(branch) + "".join(f"\nwrote {f}" for f in (args.save, args.plot) if f)

@@ -39,6 +39,32 @@ def test_period_doubling_located_near_garcia(branch):
     assert np.all(branch.stable[branch.values < pd.value]) and not np.any(branch.stable[branch.values > pd.value])
 
 
+def test_a_crossing_whose_location_fails_is_reported_not_dropped(simplest, branch):
+    """When the corrector fails inside the bracket of a sign change, the bifurcation is
+    still reported (``located=False``, at the end point nearer the zero, the whole chord
+    as its bracket); before, it vanished from the branch."""
+    from hybridgait.analysis.continuation import _locate_all, _Problem
+
+    prob = _Problem(simplest, "gamma", 1, hg.Tolerances(), "DOP853", None, "scipy", None)
+
+    class FailingCorrector:
+        def correct(self, pred, e):
+            return None
+
+        def __getattr__(self, name):
+            return getattr(prob, name)
+
+    us = [np.r_[simplest.hybrid.section.reduce(c.state), v] for v, c in zip(branch.values, branch.cycles)]
+    Js = [c.jacobian for c in branch.cycles]
+    (pd,) = [b for b in _locate_all(FailingCorrector(), us, Js, 1e-10, "pseudo-arclength")
+             if b.kind == "period_doubling"]
+    (ref,) = [b for b in branch.bifurcations if b.kind == "period_doubling"]
+    assert not pd.located and ref.located and pd.index == ref.index
+    assert pd.value in (branch.values[pd.index], branch.values[pd.index + 1])
+    assert abs(pd.value - ref.value) < abs(branch.values[pd.index + 1] - branch.values[pd.index])
+    assert pd.cycle.success and "not located" in repr(pd)
+
+
 def test_natural_and_arclength_agree(simplest, simplest_cycle, branch):
     nat = continue_cycles(simplest, "gamma", start=simplest_cycle, stop=0.016, method="natural", step=1e-3)
     assert nat.success

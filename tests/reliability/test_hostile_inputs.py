@@ -288,3 +288,17 @@ def test_continuation_towards_level_ground_ends_before_it():
     assert b.status == "parameter_limit" and "no passive gait" in b.message
     assert np.all(b.values > 0) and b.values[-1] < 1e-5
     assert all(c.success for c in b.cycles)
+
+
+def test_continuation_location_tolerance_and_stop_are_checked(simplest, simplest_cycle):
+    """locate_tol <= 0 made Brent refuse and the period doubling vanish silently; a
+    string stop was converted."""
+    from hybridgait.analysis import switch_branch
+
+    for kw, match in ((dict(stop=0.0152, locate_tol=0), "locate_tol"),
+                      (dict(stop=0.0152, locate_tol=math.nan), "locate_tol"),
+                      (dict(stop="0.01"), "stop"), (dict(stop=True), "stop")):
+        with pytest.raises(ValueError, match=match):
+            continue_cycles(simplest, "gamma", start=simplest_cycle, **kw)
+    with pytest.raises(ValueError, match="Bifurcation"):
+        switch_branch(simplest, "gamma", None, stop=0.016)

@@ -151,6 +151,12 @@ class Bifurcation:
         Value of the test function at the located point (near 0).
     bracket : float
         Arclength width of the final bracket: the location tolerance.
+    located : bool
+        False when the test function changed sign between the two branch points but
+        the search for the zero failed (a corrector did not converge inside the
+        bracket): ``value`` and ``cycle`` are then those of the end point with the
+        smaller test value, and ``bracket`` the whole chord.  The crossing is reported
+        rather than dropped.
     """
 
     kind: str
@@ -159,10 +165,12 @@ class Bifurcation:
     index: int
     test: float = np.nan
     bracket: float = np.nan
+    located: bool = True
 
     def __repr__(self):
         mult = ", ".join(f"{m:.4g}" for m in self.cycle.multipliers)
-        return f"Bifurcation({self.kind!r}, value={self.value:.10g}, multipliers=[{mult}])"
+        where = "" if self.located else f", not located (between points {self.index} and {self.index + 1})"
+        return f"Bifurcation({self.kind!r}, value={self.value:.10g}, multipliers=[{mult}]{where})"
 
 
 @dataclass(frozen=True)
@@ -524,9 +532,13 @@ def continue_cycles(model, param, *, start, stop, method="pseudo-arclength", ste
     if not (isinstance(max_points, (int, np.integer)) and not isinstance(max_points, bool)
             and max_points >= 2):
         raise ValueError(f"max_points must be an integer >= 2, got {max_points!r}")
-    stop = float(stop)
-    if not np.isfinite(stop):
+    if isinstance(stop, bool) or not isinstance(stop, (int, float, np.integer, np.floating)) \
+            or not np.isfinite(stop):
         raise ValueError(f"stop must be a finite value of {param}, got {stop!r}")
+    stop = float(stop)
+    if isinstance(locate_tol, bool) or not isinstance(locate_tol, (int, float, np.integer, np.floating)) \
+            or not (np.isfinite(locate_tol) and locate_tol > 0):
+        raise ValueError(f"locate_tol must be a finite number > 0 (arclength), got {locate_tol!r}")
     if stop == p0:
         raise ValueError(f"stop must differ from the start value {param} = {p0!r}")
     direction = np.sign(stop - p0)
@@ -686,17 +698,25 @@ def _locate(prob, kind, i, ua, ub, fa, fb, locate_tol, method):
             cache[s] = (u, c)
         return _tests(c.jacobian)[kind]
 
+    def unlocated():
+        # The sign change is real (the branch's own points): report it at the end point
+        # nearer the zero rather than drop it.
+        u_end = ua if abs(fa) <= abs(fb) else ub
+        c_end = prob.cycle(u_end)
+        return Bifurcation(kind, float(u_end[-1]), c_end, i, float(min(fa, fb, key=abs)), s_len,
+                           located=False)
+
     try:
         s_star = brentq(f, 0.0, s_len, xtol=locate_tol, rtol=4 * np.finfo(float).eps)
-    except (RuntimeError, ValueError):
-        return None
+    except RuntimeError:  # a corrector inside the bracket failed
+        return unlocated()
     u, c = point(s_star)
     if u is None:
-        return None
+        return unlocated()
     if c is None:
         c = prob.cycle(u)
     if not c.success:
-        return None
+        return unlocated()
     test = _tests(c.jacobian)[kind]
     if kind == "neimark_sacker":
         lam = c.multipliers
@@ -722,6 +742,9 @@ def switch_branch(model, param, bifurcation, *, stop, amplitudes=(1e-3, 3e-3, 1e
         Of period ``2 * bifurcation.cycle.period``; ``status="failed_start"`` and no
         points beyond the bifurcation if no period-doubled cycle is found.
     """
+    if not isinstance(bifurcation, Bifurcation):
+        raise ValueError(f"bifurcation must be a Bifurcation of a Branch (branch.bifurcations), "
+                         f"got {type(bifurcation).__name__}")
     if bifurcation.kind != "period_doubling":
         raise ValueError(f"bifurcation must be a period doubling, got {bifurcation.kind!r}")
     tol = resolve_tol(tol)
