@@ -9,7 +9,9 @@ steps and is classified:
   ``<= max_period`` away from ``z*`` (another periodic gait);
 * ``"fell"``, ``"invalid"``, ``"no_impact"``, ``"failed"``: the walk ended; ``reason``
   holds the guard or check that ended it (``"fell backward ..."``, ``"fell forward"``);
-* ``"undecided"``: still walking after ``steps`` steps without settling.
+* ``"undecided"``: still walking after ``steps`` steps without settling;
+* ``"interrupted"``: not classified, the run was stopped by the user (Ctrl-C returns
+  the points done, ``Basin.interrupted``).
 """
 from __future__ import annotations
 
@@ -27,7 +29,8 @@ from .sweep import _fresh, default_executor
 
 __all__ = ["Basin", "basin_of_attraction", "BASIN_CLASSES"]
 
-BASIN_CLASSES = ("gait", "other_gait", "fell", "invalid", "no_impact", "failed", "undecided")
+BASIN_CLASSES = ("gait", "other_gait", "fell", "invalid", "no_impact", "failed", "undecided",
+                 "interrupted")
 
 
 @dataclass(frozen=True)
@@ -47,6 +50,8 @@ class Basin:
     steps : ndarray of int, (ny, nx)
         Steps taken until convergence or the end of the walk.
     cycle : LimitCycle
+    interrupted : bool
+        Stopped by the user: the points not classified are labelled ``"interrupted"``.
     """
 
     axes: tuple
@@ -56,6 +61,7 @@ class Basin:
     reasons: np.ndarray
     steps: np.ndarray
     cycle: object = field(repr=False, default=None)
+    interrupted: bool = False
 
     def fraction(self, label="gait") -> float:
         return float(np.mean(self.labels == label))
@@ -152,12 +158,36 @@ def basin_of_attraction(model, cycle, *, axes=(0, 1), span=(0.1, 0.5), n=(21, 21
     -------
     Basin
     """
+    from ..hybrid.simulate import check_model
+    from .terrain import _check_cycle_model
+
+    check_model(model)
     if not getattr(cycle, "success", False):
         raise ValueError("cycle must be a converged LimitCycle")
+    _check_cycle_model(model, cycle)
     sec = model.hybrid.section
-    i, j = axes
-    if not (0 <= i < sec.dim and 0 <= j < sec.dim and i != j):
-        raise ValueError(f"axes must be two different indices in [0, {sec.dim}), got {axes!r}")
+    try:
+        i, j = (int(a) if isinstance(a, (int, np.integer)) and not isinstance(a, bool) else None
+                for a in axes)
+    except (TypeError, ValueError):
+        i = j = None
+    if i is None or j is None or not (0 <= i < sec.dim and 0 <= j < sec.dim and i != j):
+        raise ValueError(f"axes must be two different indices in [0, {sec.dim}) into the section "
+                         f"coordinates {sec.names}, got {axes!r}")
+    span = _pair("span", span, lambda v: isinstance(v, (int, float, np.integer, np.floating))
+                 and not isinstance(v, bool) and np.isfinite(v) and v >= 0, "finite numbers >= 0")
+    n = _pair("n", n, lambda v: isinstance(v, (int, np.integer)) and not isinstance(v, bool) and v >= 1,
+              "integers >= 1")
+    for name, v in (("steps", steps), ("max_period", max_period), ("check", check), ("chunk", chunk)):
+        if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < 1:
+            raise ValueError(f"{name} must be an integer >= 1, got {v!r}")
+    if isinstance(converge_tol, bool) or not isinstance(converge_tol, (int, float, np.integer, np.floating)) \
+            or not (np.isfinite(converge_tol) and converge_tol > 0):
+        raise ValueError(f"converge_tol must be a finite number > 0 (max-norm on the section), "
+                         f"got {converge_tol!r}")
+    if max_workers is not None and (isinstance(max_workers, bool) or not isinstance(max_workers, (int, np.integer))
+                                    or max_workers < 1):
+        raise ValueError(f"max_workers must be an integer >= 1 or None, got {max_workers!r}")
     if executor is not None and not (isinstance(executor, Executor) or hasattr(executor, "submit")):
         raise ValueError(f"executor must be a concurrent.futures.Executor, got {type(executor).__name__}")
     tol = resolve_tol(tol)
@@ -174,15 +204,34 @@ def basin_of_attraction(model, cycle, *, axes=(0, 1), span=(0.1, 0.5), n=(21, 21
     own = executor is None
     ex = default_executor(max_workers) if own else executor
     fm = _fresh(model)
+    res, interrupted = [], False
+    futs = []
     try:
         futs = [ex.submit(_classify, fm, c, z_star, steps, converge_tol, max_period, check, tol)
                 for c in chunks]
-        res = [r for f in futs for r in f.result()]
+        for f in futs:
+            res.extend(f.result())
+    except KeyboardInterrupt:  # stopped by the user: the chunks done are the result
+        interrupted = True
+        for f in futs:
+            f.cancel()
+        res.extend([("interrupted", "stopped by the user before this point", 0)] * (len(zs) - len(res)))
     finally:
         if own:
-            ex.shutdown()
+            ex.shutdown(wait=not interrupted, cancel_futures=interrupted)
     shape = (len(ys), len(xs))
     labels = np.array([r[0] for r in res], dtype=object).reshape(shape).astype(str)
     reasons = np.array([r[1] for r in res], dtype=object).reshape(shape).astype(str)
     nsteps = np.array([r[2] for r in res], int).reshape(shape)
-    return Basin((sec.names[i], sec.names[j]), xs, ys, labels, reasons, nsteps, cycle)
+    return Basin((sec.names[i], sec.names[j]), xs, ys, labels, reasons, nsteps, cycle, interrupted)
+
+
+def _pair(name, value, ok, what):
+    """``value`` as a pair of items passing ``ok``; ``ValueError`` naming ``name``."""
+    try:
+        pair = tuple(value)
+    except TypeError:
+        pair = ()
+    if len(pair) != 2 or not all(ok(v) for v in pair):
+        raise ValueError(f"{name} must be a pair of {what} (one per axis), got {value!r}")
+    return pair

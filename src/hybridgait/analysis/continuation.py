@@ -192,8 +192,9 @@ class Branch:
         ``"reached_stop"``, ``"max_points"``, ``"step_too_small"`` (the corrector
         failed with the smallest step: the gait ceases to exist, e.g. it falls),
         ``"parameter_limit"`` (the branch reached the edge of the parameter's valid
-        range, e.g. a mass going to zero; the message names the check) or
-        ``"failed_start"``.
+        range, e.g. a mass going to zero; the message names the check),
+        ``"interrupted"`` (stopped by the user, Ctrl-C: the points so far, no
+        bifurcations located) or ``"failed_start"``.
     message : str
     model : walker model at the start
     """
@@ -570,80 +571,89 @@ def continue_cycles(model, param, *, start, stop, method="pseudo-arclength", ste
     bar = progress_bar(total=max_points, desc=f"continuation in {param}", unit="pt", enabled=progress)
     bar.update()
     invalid = None  # the parameter check that failed since the last accepted point
-    while len(us) < max_points:
-        try:
-            if method == "natural":
-                p_new = u[-1] + direction * ds
-                if direction * (p_new - stop) > 0:
-                    p_new = stop
-                # Secant predictor in z once two points exist.
-                z_pred = u[:-1] if len(us) < 2 else u[:-1] + (us[-1][:-1] - us[-2][:-1]) * (
-                    (p_new - u[-1]) / (us[-1][-1] - us[-2][-1]))
-                c = prob.solve(p_new, prob.section_at(p_new).lift(z_pred))
-                ok = c.success and c.period == prob.period
-                new = (np.r_[prob.section_at(p_new).reduce(c.state), p_new], c.jacobian, c) if ok else None
-                iters = c.iterations if ok else 99
-            else:
-                r = prob.correct(u + ds * t, t)
-                new = None
-                if r is not None:
-                    u_new, (F, A, J), iters = r
-                    # Reject a corrector that jumped to another part of the curve.
-                    if np.linalg.norm(u_new - u) < 3 * ds:
-                        t_new = prob.tangent(A, t)
-                        new = (u_new, J, None)
-        except _InvalidParameter as exc:  # the step left the parameter's valid range
-            new, invalid = None, exc
-        if new is None:
-            ds *= 0.5
-            if ds < min_step:
-                if invalid is not None:
-                    status = "parameter_limit"
-                    message = (f"the branch reached the edge of the valid range of {param} at "
-                               f"{param} = {u[-1]:.8g}: {invalid}")
+    try:
+        while len(us) < max_points:
+            try:
+                if method == "natural":
+                    p_new = u[-1] + direction * ds
+                    if direction * (p_new - stop) > 0:
+                        p_new = stop
+                    # Secant predictor in z once two points exist.
+                    z_pred = u[:-1] if len(us) < 2 else u[:-1] + (us[-1][:-1] - us[-2][:-1]) * (
+                        (p_new - u[-1]) / (us[-1][-1] - us[-2][-1]))
+                    c = prob.solve(p_new, prob.section_at(p_new).lift(z_pred))
+                    ok = c.success and c.period == prob.period
+                    new = (np.r_[prob.section_at(p_new).reduce(c.state), p_new], c.jacobian, c) if ok else None
+                    iters = c.iterations if ok else 99
                 else:
-                    status = "step_too_small"
-                    message = (f"the corrector failed with step {ds * 2:.3g} at {param} = {u[-1]:.8g}: "
-                               "the gait ceases to exist or the branch is singular here")
-                break
-            continue
-        invalid = None
-        u_new, J_new, c = new
-        crossed = direction * (u_new[-1] - stop) >= 0
-        if method == "pseudo-arclength" and crossed:
-            # Land exactly on stop: a natural corrector at p = stop from the secant.
-            frac = (stop - u[-1]) / (u_new[-1] - u[-1])
-            z_pred = u[:-1] + frac * (u_new[:-1] - u[:-1])
-            c = prob.solve(stop, prob.section_at(stop).lift(z_pred))
-            if c.success:
-                u_new, J_new = np.r_[prob.section_at(stop).reduce(c.state), stop], c.jacobian
-            else:
-                c = None
-        if c is None:
-            c = prob.cycle(u_new)
-            if not c.success:
+                    r = prob.correct(u + ds * t, t)
+                    new = None
+                    if r is not None:
+                        u_new, (F, A, J), iters = r
+                        # Reject a corrector that jumped to another part of the curve.
+                        if np.linalg.norm(u_new - u) < 3 * ds:
+                            t_new = prob.tangent(A, t)
+                            new = (u_new, J, None)
+            except _InvalidParameter as exc:  # the step left the parameter's valid range
+                new, invalid = None, exc
+            if new is None:
                 ds *= 0.5
                 if ds < min_step:
-                    status, message = "step_too_small", f"no cycle found near {param} = {u_new[-1]:.8g}"
+                    if invalid is not None:
+                        status = "parameter_limit"
+                        message = (f"the branch reached the edge of the valid range of {param} at "
+                                   f"{param} = {u[-1]:.8g}: {invalid}")
+                    else:
+                        status = "step_too_small"
+                        message = (f"the corrector failed with step {ds * 2:.3g} at {param} = {u[-1]:.8g}: "
+                                   "the gait ceases to exist or the branch is singular here")
                     break
                 continue
-            J_new = c.jacobian
-        us.append(u_new)
-        Js.append(J_new)
-        cycles.append(c)
-        bar.update()
-        bar.set_postfix_str(f"{param}={u_new[-1]:.6g}")
-        if method == "pseudo-arclength":
-            t = t_new if not crossed else t
-            ts.append(t)
-        u = u_new
-        if crossed:
-            status, message = "reached_stop", f"reached {param} = {stop:g}"
-            break
-        if iters <= 3:
-            ds = min(ds * 1.5, max_step)
+            invalid = None
+            u_new, J_new, c = new
+            crossed = direction * (u_new[-1] - stop) >= 0
+            if method == "pseudo-arclength" and crossed:
+                # Land exactly on stop: a natural corrector at p = stop from the secant.
+                frac = (stop - u[-1]) / (u_new[-1] - u[-1])
+                z_pred = u[:-1] + frac * (u_new[:-1] - u[:-1])
+                c = prob.solve(stop, prob.section_at(stop).lift(z_pred))
+                if c.success:
+                    u_new, J_new = np.r_[prob.section_at(stop).reduce(c.state), stop], c.jacobian
+                else:
+                    c = None
+            if c is None:
+                c = prob.cycle(u_new)
+                if not c.success:
+                    ds *= 0.5
+                    if ds < min_step:
+                        status, message = "step_too_small", f"no cycle found near {param} = {u_new[-1]:.8g}"
+                        break
+                    continue
+                J_new = c.jacobian
+            us.append(u_new)
+            Js.append(J_new)
+            cycles.append(c)
+            bar.update()
+            bar.set_postfix_str(f"{param}={u_new[-1]:.6g}")
+            if method == "pseudo-arclength":
+                t = t_new if not crossed else t
+                ts.append(t)
+            u = u_new
+            if crossed:
+                status, message = "reached_stop", f"reached {param} = {stop:g}"
+                break
+            if iters <= 3:
+                ds = min(ds * 1.5, max_step)
+    except KeyboardInterrupt:
+        # Stopped by the user: the points so far are the result (an interrupt between
+        # the appends of one point is cut back to the last complete point).
+        n = min(len(us), len(Js), len(cycles))
+        del us[n:], Js[n:], cycles[n:]
+        status = "interrupted"
+        message = (f"interrupted by the user after {n} points, at {param} = {us[-1][-1]:.8g}; "
+                   "bifurcations not located (continue from the last cycle to resume)")
     bar.close()
-    bifs = _locate_all(prob, us, Js, locate_tol, method) if detect else ()
+    bifs = _locate_all(prob, us, Js, locate_tol, method) if detect and status != "interrupted" else ()
     values = np.array([x[-1] for x in us])
     return Branch(param, prob.period, values, tuple(cycles), tuple(bifs),
                   status == "reached_stop", status, message, model)

@@ -48,6 +48,8 @@ class BifurcationDiagram:
         ``"completed"``, ``"fell"``, ``"invalid"``, ``"no_impact"``, ``"failed"``.
     states : tuple of ndarray
         Recorded start-of-step states, ``(record, n)`` each.
+    interrupted : bool
+        Stopped by the user (Ctrl-C): ``values`` are the ones finished.
     """
 
     param: str
@@ -59,6 +61,7 @@ class BifurcationDiagram:
     status: tuple
     message: tuple
     states: tuple = field(repr=False, default=())
+    interrupted: bool = False
 
     @property
     def falls(self):
@@ -149,9 +152,15 @@ def bifurcation_diagram(model, param, values, *, x0=None, transient=100, record=
     BifurcationDiagram
     """
     check_param(model, param, setter)
-    values = np.asarray(values, float).ravel()
-    if values.size == 0:
-        raise ValueError("values must not be empty")
+    try:
+        values = np.asarray(values, float).ravel()
+    except (TypeError, ValueError):
+        values = np.array([np.nan])
+    if values.size == 0 or not np.all(np.isfinite(values)):
+        raise ValueError(f"values must be a non-empty sequence of finite values of {param}")
+    if isinstance(period_tol, bool) or not isinstance(period_tol, (int, float, np.integer, np.floating)) \
+            or not (np.isfinite(period_tol) and period_tol > 0):
+        raise ValueError(f"period_tol must be a finite number > 0 (max-norm distance), got {period_tol!r}")
     for name, v in (("transient", transient), ("record", record), ("max_period", max_period)):
         if not (isinstance(v, (int, np.integer)) and v >= (0 if name == "transient" else 1)):
             raise ValueError(f"{name} must be a non-negative integer (record, max_period >= 1), got {v!r}")
@@ -171,38 +180,52 @@ def bifurcation_diagram(model, param, values, *, x0=None, transient=100, record=
     # full state: the section can depend on the parameter (the rimless wheel's
     # th = alpha), and the full state is then outside the next model's domain.
     sec = None
-    for v in progress_bar(values, desc=f"diagram over {param}", unit="value", enabled=progress):
-        m = set_params(model, {param: v}, setter)
-        sec_m = m.hybrid.section
-        total = transient + record
-        try:
-            if sec is not None:
-                x = sec_m.lift(sec.reduce(x))
-            traj = simulate(m, x, steps=total, tol=tol, method=method, record=False, backend=backend)
-        except (InvalidStateError, DomainError) as exc:  # the carried state outside the domain
-            no_gait("invalid", str(exc))
-            continue
-        sec = sec_m
-        hs = traj.heel_strikes
-        if not traj.success:
-            no_gait(traj.status, traj.message)
-            continue
-        times = np.array([0.0] + [h.t for h in hs]) + 0.0
-        T = np.diff(times)[transient:]
-        L = np.zeros(len(hs))
-        for i in traj.footfalls:  # one per step, or several for a stride map
-            L[i.step] += m.step_length(i.state_minus)
-        L = L[transient:]
-        X = np.array([h.state_plus for h in hs])
-        starts = np.vstack([x[None, :], X[:-1]])[transient:]
-        out["T"].append(T)
-        out["L"].append(L)
-        out["V"].append(L / T)
-        out["X"].append(starts)
-        out["P"].append(attractor_period(starts, max_period, period_tol))
-        out["S"].append("completed")
-        out["M"].append(traj.message)
-        x = X[-1]
+    interrupted = False
+    try:
+        for v in progress_bar(values, desc=f"diagram over {param}", unit="value", enabled=progress):
+            x, sec = _diagram_value(model, param, v, setter, x, sec, transient, record, max_period,
+                                    period_tol, tol, method, backend, out, no_gait)
+    except KeyboardInterrupt:  # stopped by the user: the values finished are the result
+        interrupted = True
+        n = min(len(out[k]) for k in out)
+        for k in out:
+            del out[k][n:]
+        values = values[:n]
     return BifurcationDiagram(param, values, tuple(out["T"]), tuple(out["L"]), tuple(out["V"]),
                               np.array(out["P"], int), tuple(out["S"]), tuple(out["M"]),
-                              tuple(out["X"]))
+                              tuple(out["X"]), interrupted)
+
+
+def _diagram_value(model, param, v, setter, x, sec, transient, record, max_period, period_tol, tol,
+                   method, backend, out, no_gait):
+    """Walk one parameter value of :func:`bifurcation_diagram`, appending its row to
+    ``out``; returns the state and the section carried to the next value."""
+    m = set_params(model, {param: v}, setter)
+    sec_m = m.hybrid.section
+    try:
+        if sec is not None:
+            x = sec_m.lift(sec.reduce(x))
+        traj = simulate(m, x, steps=transient + record, tol=tol, method=method, record=False,
+                        backend=backend)
+    except (InvalidStateError, DomainError) as exc:  # the carried state outside the domain
+        no_gait("invalid", str(exc))
+        return x, sec
+    hs = traj.heel_strikes
+    if not traj.success:
+        no_gait(traj.status, traj.message)
+        return x, sec_m
+    times = np.array([0.0] + [h.t for h in hs]) + 0.0
+    T = np.diff(times)[transient:]
+    L = np.zeros(len(hs))
+    for i in traj.footfalls:  # one per step, or several for a stride map
+        L[i.step] += m.step_length(i.state_minus)
+    L = L[transient:]
+    X = np.array([h.state_plus for h in hs])
+    starts = np.vstack([x[None, :], X[:-1]])[transient:]
+    # The period from the recorded starts and the state after the last step: with one
+    # recorded step, a period-1 gait is still recognised.
+    period = attractor_period(np.vstack([starts, X[-1:]]), max_period, period_tol)
+    row = dict(T=T, L=L, V=L / T, X=starts, P=period, S="completed", M=traj.message)
+    for k in ("T", "L", "V", "X", "P", "S", "M"):
+        out[k].append(row[k])
+    return X[-1], sec_m

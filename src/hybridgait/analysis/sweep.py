@@ -219,6 +219,9 @@ def sweep(model, params, *, start=None, period=1, continuation=True, executor=No
         the cycle state and the multipliers (``mult{i}_re``, ``mult{i}_im``).  A measure
         named like a swept parameter is suffixed ``_cycle`` (sweeping the closed loop's
         commanded ``step_length`` gives the walked one as ``step_length_cycle``).
+        ``attrs["params"]`` holds the swept names; ``attrs["interrupted"]`` is True when
+        the user stopped the sweep (Ctrl-C): the table then holds the finished lines
+        (and ``results_file``, if given, resumes the rest).
     """
     from .._optional import pandas
     from ..hybrid.simulate import check_model, check_options, check_state
@@ -315,6 +318,7 @@ def sweep(model, params, *, start=None, period=1, continuation=True, executor=No
     own = executor is None
     ex = default_executor(max_workers) if own else executor
     fm = _fresh(model)
+    interrupted = False
     try:
         def run(tasks):
             futures = {}
@@ -355,13 +359,20 @@ def sweep(model, params, *, start=None, period=1, continuation=True, executor=No
                 stage2[f"line{i}_down"] = ([(a, grids[1][j]) for j in d1], sd)
                 stage2[f"line{i}_up"] = ([(a, grids[1][j]) for j in u1], sd)
             run(stage2)
+    except KeyboardInterrupt:  # stopped by the user: the finished lines are the result
+        interrupted = True
     finally:
         if bar is not None:
             bar.close()
         if own:
-            ex.shutdown()
+            ex.shutdown(wait=not interrupted, cancel_futures=interrupted)
     keys = [k for k in done if not (continuation and len(names) == 2 and k.startswith("spine"))]
+    if interrupted and continuation and len(names) == 2 and not any(k.startswith("line") for k in done):
+        keys = list(done)  # only the spine finished: it is what there is
     rows = [r for k in keys for r in done[k]]
-    df = pd.DataFrame(rows).sort_values(list(names), kind="stable").reset_index(drop=True)
+    columns = list(names) + ["exists", "stable", "status", "message"]
+    df = (pd.DataFrame(rows).sort_values(list(names), kind="stable").reset_index(drop=True) if rows
+          else pd.DataFrame(columns=columns))
     df.attrs["params"] = names
+    df.attrs["interrupted"] = interrupted
     return df

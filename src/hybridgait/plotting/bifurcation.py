@@ -148,7 +148,8 @@ def plot_stability_map(table, x, y, *, ax=None, line=None, title=None):
 
 
 _BASIN_COLORS = {"gait": "tab:blue", "other_gait": "tab:green", "fell": "tab:red",
-                 "invalid": "tab:purple", "no_impact": "tab:brown", "failed": "k", "undecided": "0.8"}
+                 "invalid": "tab:purple", "no_impact": "tab:brown", "failed": "k", "undecided": "0.8",
+                 "interrupted": "white"}
 
 
 def plot_basin(basin, *, ax=None, by_reason=True):

@@ -1,0 +1,73 @@
+"""Ctrl-C on a long analysis returns what was finished, marked as interrupted (the
+standard: nothing is lost).  The interrupt is raised from inside the computation, where
+a user's Ctrl-C lands: in a setter, or in a walk of a worker thread."""
+import numpy as np
+import pytest
+
+import hybridgait as hg
+from hybridgait.analysis import basin_of_attraction, bifurcation_diagram, continue_cycles, sweep
+
+
+class InterruptAfter:
+    """A plain ``gamma`` setter that raises KeyboardInterrupt from its ``n``-th call on."""
+
+    def __init__(self, n):
+        self.n, self.calls = n, 0
+
+    def __call__(self, model, values):
+        self.calls += 1
+        if self.calls >= self.n:
+            raise KeyboardInterrupt
+        return model.with_params(**values)
+
+
+def test_interrupted_continuation_keeps_its_points(simplest, simplest_cycle):
+    full = continue_cycles(simplest, "gamma", start=simplest_cycle, stop=0.0105, step=5e-4)
+    b = continue_cycles(simplest, "gamma", start=simplest_cycle, stop=0.0105, step=5e-4,
+                        setter=InterruptAfter(12))
+    assert b.status == "interrupted" and not b.success and "interrupted" in b.message
+    assert 1 <= len(b) < len(full) and len(b.cycles) == len(b.values)
+    assert all(c.success for c in b.cycles) and b.bifurcations == ()
+    np.testing.assert_allclose(b.values, full.values[:len(b)])
+
+
+def test_interrupted_diagram_keeps_the_finished_values(simplest):
+    values = np.linspace(0.009, 0.010, 6)
+    d = bifurcation_diagram(simplest, "gamma", values, transient=10, record=4,
+                            setter=InterruptAfter(5))
+    assert d.interrupted and 1 <= len(d.values) < 6
+    np.testing.assert_array_equal(d.values, values[:len(d.values)])
+    assert len(d.status) == len(d.period) == len(d.step_time) == len(d.values)
+    assert not bifurcation_diagram(simplest, "gamma", values[:2], transient=10, record=4).interrupted
+
+
+def test_interrupted_sweep_returns_the_finished_lines(compass):
+    from concurrent.futures import ThreadPoolExecutor
+
+    with ThreadPoolExecutor(1) as ex:
+        df = sweep(compass, {"gamma": [0.03, 0.04, 0.05, 0.06]}, continuation=False, executor=ex,
+                   progress=False, setter=InterruptAfter(8))
+    assert df.attrs["interrupted"] and 0 < len(df) < 4
+    assert set(df["gamma"]) <= {0.03, 0.04, 0.05, 0.06}
+
+
+def test_interrupted_basin_labels_the_rest(compass, compass_cycle, monkeypatch):
+    from concurrent.futures import ThreadPoolExecutor
+
+    from hybridgait.analysis import basin as basin_module
+
+    calls = {"n": 0}
+    real = basin_module.simulate
+
+    def simulate(*args, **kwargs):
+        calls["n"] += 1
+        if calls["n"] > 6:
+            raise KeyboardInterrupt
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(basin_module, "simulate", simulate)
+    with ThreadPoolExecutor(1) as ex:
+        b = basin_of_attraction(compass, compass_cycle, n=(4, 4), steps=5, chunk=4, executor=ex)
+    counts = b.counts()
+    assert b.interrupted and counts["interrupted"] == 12 and sum(counts.values()) == 16
+    assert np.all(b.labels.ravel()[:4] != "interrupted")
