@@ -226,3 +226,56 @@ def test_save_refuses_a_missing_directory_and_respects_the_umask(tmp_path, compa
         os.umask(old)
     assert stat.S_IMODE(os.stat(path).st_mode) == 0o644
     assert not [p for p in tmp_path.iterdir() if p.name.endswith(".tmp")]
+
+
+def test_damaged_or_foreign_files_are_clear_errors(tmp_path):
+    """A file with missing fields, a non-integer version, a foreign type or no data is a
+    one-line ValueError (it was a TypeError, or an import of whatever module the file
+    named); metadata cannot replace the header's own items."""
+    import json
+
+    cycle = hg.find_limit_cycle(hg.SimplestWalker(gamma=0.009))
+    good = tmp_path / "c.json"
+    hg.save(cycle, good)
+    doc = json.loads(good.read_text())
+
+    def write(d):
+        p = tmp_path / "bad.json"
+        p.write_text(json.dumps(d))
+        return p
+
+    broken = json.loads(json.dumps(doc))
+    broken["data"]["fields"] = {k: v for k, v in list(broken["data"]["fields"].items())[:2]}
+    foreign = json.loads(json.dumps(doc))
+    foreign["data"] = {"__type__": "this:s", "fields": {}}
+    imported = json.loads(json.dumps(doc))
+    imported["data"] = {"__type__": "collections:OrderedDict", "fields": {}}
+    cases = [(broken, "incomplete"), (dict(doc, format_version="2"), "format version"),
+             (foreign, "import 'this' first"), (imported, "not a dataclass"),
+             ({k: v for k, v in doc.items() if k != "data"}, "data")]
+    for d, match in cases:
+        with pytest.raises(ValueError, match=match):
+            hg.load(write(d))
+    for meta, match in (({"format": "mine"}, "reserved"), ({"format_version": 2}, "reserved"),
+                        ({"x": float("nan")}, "JSON"), ({"x": object()}, "JSON"), (["a"], "dict")):
+        for suffix in (".json", ".npz"):
+            with pytest.raises(ValueError, match=match):
+                hg.save(cycle, tmp_path / f"m{suffix}", metadata=meta)
+    with pytest.raises(ValueError, match="path"):
+        hg.save(cycle, None)
+    assert hg.load(good).step_time == cycle.step_time
+
+
+@dataclasses.dataclass(frozen=True)
+class LongLegCompass(hg.CompassGait):
+    """A user's walker in a user's module (here this test module)."""
+
+    label: str = "mine"
+
+
+def test_a_walker_of_an_imported_user_module_round_trips(tmp_path):
+    """A user's own Walker subclass loads when its module is imported (as this one is)."""
+    w = LongLegCompass(b=0.6, label="long")
+    path = hg.save(w, tmp_path / "w.json")
+    back = hg.load(path)
+    assert type(back) is LongLegCompass and back == w

@@ -27,8 +27,10 @@ column with its ``attrs``.  Complex multipliers, ``NaN`` and infinities round-tr
 exactly.
 
 Loading imports the module that defines each stored class (``hybridgait.models``
-for the library's walkers, your own package for your models) and calls the class
-with the stored fields; fields unknown to the installed version are reported.
+for the library's walkers) and calls the class with the stored fields; fields
+unknown to the installed version are reported.  A walker of your own package (a
+dataclass subclass of ``hybridgait.models.base.Walker``) loads once your program has
+imported that package: a file never makes ``load`` import another module.
 """
 from __future__ import annotations
 
@@ -38,6 +40,7 @@ import io as _io
 import json
 import math
 import os
+import sys
 import uuid
 from pathlib import Path
 
@@ -182,7 +185,15 @@ class _Decoder:
         raise ValueError(f"not a hybridgait file: unknown node with keys {sorted(node)}")
 
     def dataclass(self, spec, fields):
-        module, _, qualname = spec.partition(":")
+        module, _, qualname = str(spec).partition(":")
+        if not isinstance(fields, dict):
+            raise ValueError(f"the file's {spec} has no field table")
+        # A file must not make load() import (and so run) an arbitrary module: the
+        # library's modules are imported, any other only if the program imported it.
+        own = module == "hybridgait" or module.startswith("hybridgait.")
+        if not own and module not in sys.modules:
+            raise ValueError(f"the file stores a {spec}: import {module!r} first (load() imports "
+                             "only hybridgait's own modules)")
         try:
             obj = importlib.import_module(module)
             for part in qualname.split("."):
@@ -192,12 +203,21 @@ class _Decoder:
                              f"({exc})") from None
         if not (isinstance(obj, type) and dataclasses.is_dataclass(obj)):
             raise ValueError(f"the file stores {spec}, which is not a dataclass")
+        if not own:
+            from .models.base import Walker
+
+            if not issubclass(obj, Walker):
+                raise ValueError(f"the file stores {spec}, not a hybridgait type or a walker "
+                                 "model (a subclass of hybridgait.models.base.Walker)")
         known = {f.name for f in dataclasses.fields(obj) if f.init}
         unknown = sorted(set(fields) - known)
         if unknown:
             raise ValueError(f"the file stores fields {unknown} that {obj.__name__} of this "
                              f"version does not have (saved by a newer hybridgait?)")
-        return obj(**{k: self(v) for k, v in fields.items()})
+        try:
+            return obj(**{k: self(v) for k, v in fields.items()})
+        except TypeError as exc:  # a field missing (a damaged or hand-edited file)
+            raise ValueError(f"the file's {obj.__name__} is incomplete: {exc}") from None
 
 
 def _header(obj):
@@ -208,9 +228,27 @@ def _header(obj):
             "type": type(obj).__name__}
 
 
+def _with_metadata(header, metadata):
+    """The header with the user's ``metadata`` items: a dict of JSON-compatible values
+    whose keys do not replace the header's own (the file could not be read back)."""
+    if metadata is None:
+        return header
+    if not isinstance(metadata, dict) or not all(isinstance(k, str) for k in metadata):
+        raise ValueError(f"metadata must be a dict with string keys, got {type(metadata).__name__}")
+    clash = sorted(set(metadata) & (set(header) | {"data"}))
+    if clash:
+        raise ValueError(f"metadata must not set the header items {clash} (reserved)")
+    try:
+        json.dumps(metadata, allow_nan=False)
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"metadata must hold JSON values (str, finite numbers, bool, None, lists, "
+                         f"dicts): {exc}") from None
+    return header | metadata
+
+
 def to_json(obj, *, indent=1, metadata=None) -> str:
     """The JSON text that :func:`save` writes for ``obj`` (``metadata``: extra header items)."""
-    doc = _header(obj) | dict(metadata or {})
+    doc = _with_metadata(_header(obj), metadata)
     doc["data"] = _Encoder(inline_arrays=True)(obj)
     return json.dumps(doc, indent=indent, allow_nan=False) + "\n"
 
@@ -225,12 +263,19 @@ def from_json(text: str):
 def _check_header(doc, where):
     if not isinstance(doc, dict) or doc.get("format") != "hybridgait":
         raise ValueError(f"{where} is not a hybridgait file (no 'format': 'hybridgait' header)")
-    if doc.get("format_version", 0) > FORMAT_VERSION:
+    version = doc.get("format_version", 0)
+    if isinstance(version, bool) or not isinstance(version, int):
+        raise ValueError(f"{where} has a format version that is not an integer: {version!r}")
+    if "data" not in doc:
+        raise ValueError(f"{where} has no 'data' item (a damaged file)")
+    if version > FORMAT_VERSION:
         raise ValueError(f"{where} has format version {doc['format_version']}; this hybridgait "
                          f"reads up to {FORMAT_VERSION}")
 
 
 def _suffix(path):
+    if not isinstance(path, (str, os.PathLike)):
+        raise ValueError(f"path must be a str or a path, got {type(path).__name__} {path!r}")
     suffix = Path(path).suffix.lower()
     if suffix not in _FORMATS:
         raise ValueError(f"path must end in one of {_FORMATS} (JSON for small objects, NPZ or "
@@ -264,12 +309,14 @@ def save(obj, path, *, metadata=None):
     >>> bool(abs(hg.load(path).step_time - cycle.step_time) == 0)
     True
     """
+    if not isinstance(path, (str, os.PathLike)):
+        raise ValueError(f"path must be a str or a path, got {type(path).__name__} {path!r}")
     path = Path(path)
     suffix = _suffix(path)
     if suffix in _HDF5:
         h5py = _h5py()
         enc = _Encoder(inline_arrays=False, tag="__dataset__")
-        doc = _header(obj) | dict(metadata or {})
+        doc = _with_metadata(_header(obj), metadata)
         doc["data"] = enc(obj)
         meta = json.dumps(doc, allow_nan=False)
 
@@ -285,7 +332,7 @@ def save(obj, path, *, metadata=None):
         payload = to_json(obj, metadata=metadata).encode()
     else:
         enc = _Encoder(inline_arrays=False)
-        doc = _header(obj) | dict(metadata or {})
+        doc = _with_metadata(_header(obj), metadata)
         doc["data"] = enc(obj)
         buf = _io.BytesIO()
         np.savez_compressed(buf, __meta__=np.array(json.dumps(doc, allow_nan=False)), **enc.arrays)
@@ -399,7 +446,10 @@ def load(path, *, with_metadata=False):
             raise ValueError(f"{str(path)!r} is not a hybridgait file (no __meta__ member)")
         doc = json.loads(str(arrays.pop("__meta__")))
     _check_header(doc, repr(str(path)))
-    obj = _Decoder(arrays)(doc["data"])
+    try:
+        obj = _Decoder(arrays)(doc["data"])
+    except (KeyError, TypeError, IndexError, AttributeError) as exc:
+        raise ValueError(f"{str(path)!r} is damaged: {type(exc).__name__} {exc}") from None
     if with_metadata:
         return obj, {k: v for k, v in doc.items() if k != "data"}
     return obj

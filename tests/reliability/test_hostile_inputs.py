@@ -302,3 +302,13 @@ def test_continuation_location_tolerance_and_stop_are_checked(simplest, simplest
             continue_cycles(simplest, "gamma", start=simplest_cycle, **kw)
     with pytest.raises(ValueError, match="Bifurcation"):
         switch_branch(simplest, "gamma", None, stop=0.016)
+
+
+@pytest.mark.parametrize("step", [0, -1e-6, math.nan, 2.0, "x"])
+def test_gait_sensitivity_difference_step_is_checked(step):
+    """step=0 divided by zero and returned NaN matrices (their repr then raised)."""
+    from hybridgait.analysis.terrain import gait_sensitivity
+
+    m = hg.CompassGait()
+    with pytest.raises(ValueError, match="step"):
+        gait_sensitivity(m, hg.find_limit_cycle(m), step=step)

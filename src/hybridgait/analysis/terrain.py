@@ -344,6 +344,10 @@ def gait_sensitivity(model, cycle, *, indicators=INDICATORS, tol=None, method="D
     indicators = _indicator_names(indicators)
     rows = _indicator_index(model, indicators)
     tol = resolve_tol(tol)
+    if step is not None and (isinstance(step, bool) or not isinstance(step, (int, float, np.integer, np.floating))
+                             or not (math.isfinite(step) and 0 < step < 1)):
+        raise ValueError(f"step must be a finite number in (0, 1) (relative difference step), "
+                         f"got {step!r}")
     n = s.size
     if not hasattr(cycle, "success"):  # a bare state: it must be the gait's
         r = step_map(model, s, tol=tol, method=method, backend=backend)
