@@ -290,7 +290,7 @@ def cmd_simulate(args, extra):
     with progress_bar(total=args.steps, desc="simulate", unit="step",
                       enabled=not args.no_progress) as bar:
         for _ in range(args.steps):
-            max_step = args.max_step if args.max_step else (model.max_step_time / 2000)
+            max_step = args.max_step if args.max_step is not None else (model.max_step_time / 2000)
             traj = hg.simulate(model, x, steps=1, t0=t0, tol=_tolerances(args), controller=ctrl,
                                max_step=max_step)
             parts.append(traj)

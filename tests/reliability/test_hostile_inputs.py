@@ -312,3 +312,19 @@ def test_gait_sensitivity_difference_step_is_checked(step):
     m = hg.CompassGait()
     with pytest.raises(ValueError, match="step"):
         gait_sensitivity(m, hg.find_limit_cycle(m), step=step)
+
+
+def test_simulation_options_and_callables_are_checked():
+    """These reached scipy, the driver or Python's call machinery with their own errors."""
+    m = hg.CompassGait()
+    c = hg.find_limit_cycle(m)
+    for kw, match in ((dict(max_step=0), "max_step"), (dict(max_step=-1.0), "max_step"),
+                      (dict(max_step=math.nan), "max_step"), (dict(record="no"), "record"),
+                      (dict(disturbances=5), "disturbances")):
+        with pytest.raises(ValueError, match=match):
+            hg.simulate(m, c.state, **kw)
+    with pytest.raises(ValueError, match="setter"):
+        continue_cycles(m, "gamma", start=c, stop=0.06, setter=5)
+    robot = hg.Biped7()
+    with pytest.raises(ValueError, match="controller"):
+        hg.simulate(robot, robot.default_guess(), controller="twist")

@@ -66,6 +66,9 @@ def check_param(model, param, setter=None):
     returns its current value.  With a ``setter``, its ``base(model, name)`` (if any)
     gives the value."""
     if setter is not None:
+        if not callable(setter):
+            raise ValueError(f"setter must be callable as setter(model, values) -> model, got "
+                             f"{type(setter).__name__} {setter!r}")
         base = getattr(setter, "base", None)
         return float(base(model, param)) if base is not None else float(getattr(model, param))
     names = [f.name for f in dataclasses.fields(model)] if dataclasses.is_dataclass(model) else []

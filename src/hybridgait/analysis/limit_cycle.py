@@ -274,6 +274,13 @@ def find_limit_cycle(model, guess=None, *, period=1, tol=None, method="DOP853", 
     step_time = float(np.mean([s.step_time for s in steps]))
     step_length = float(np.mean([s.step_length for s in steps]))
     msg = f"converged in {it} Newton iteration(s), residual {float(np.max(np.abs(F))):.2e}"
+    for k in range(1, period):
+        # A period-n search can land on a gait of a divisor period (a period-1 gait is
+        # also a fixed point of P^2): say so, rather than label it period n silently.
+        if period % k == 0 and np.max(np.abs(sec.reduce(steps[k - 1].state) - z)) < 100 * tol.newton:
+            msg += (f"; the gait repeats after {k} step(s): a period-{k} gait (search for "
+                    f"period {k}, or start nearer a period-{period} gait)")
+            break
     return LimitCycle(sec.lift(z), step_time, step_length, step_length / step_time, Jac, mult,
                       bool(np.all(np.abs(mult) < 1.0)), True, msg, it, period,
                       float(np.max(np.abs(F))), steps, names, model)

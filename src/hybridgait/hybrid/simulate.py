@@ -166,6 +166,13 @@ def simulate(model, x0, *, steps=1, tol: Tolerances | None = None, method="DOP85
     check_model(model)
     if tol is not None and not isinstance(tol, Tolerances):
         raise ValueError(f"tol must be a Tolerances, got {type(tol).__name__} {tol!r}")
+    if not isinstance(record, (bool, np.bool_)):
+        raise ValueError(f"record must be True or False, got {record!r}")
+    if isinstance(max_step, bool) or not isinstance(max_step, (int, float, np.integer, np.floating)) \
+            or not max_step > 0:
+        raise ValueError(f"max_step must be a number > 0 (inf: no limit), got {max_step!r}")
+    if isinstance(disturbances, (str, bytes)) or not hasattr(disturbances, "__iter__"):
+        raise ValueError(f"disturbances must be a sequence of ExternalForce objects, got {disturbances!r}")
     if backend == "fast":
         from ..fast import simulate_fast
 

@@ -527,6 +527,9 @@ class Biped7(Walker):
         self.check_equal_legs()
         if not _passive and controller is None and not disturbances:
             return self.hybrid
+        if controller is not None and not all(hasattr(controller, a) for a in ("torques", "n_states")):
+            raise ValueError(f"controller must provide torques(t, x, w) and n_states (a "
+                             f"hybridgait.control.TwistingWalkingController), got {controller!r}")
         for f in disturbances:
             if getattr(f, "point", None) not in _PIDX:
                 raise ValueError(f"disturbance point must be one of {POINTS}, got {getattr(f, 'point', f)!r}")
