@@ -23,13 +23,13 @@ def test_simplest_walker_garcia_fixed_point(simplest_cycle):
 def test_simplest_walker_multipliers(simplest_cycle):
     """Garcia et al. (1998) quote the eigenvalues -0.190 +/- 0.558i at gamma = 0.009.
     The third multiplier is zero in exact arithmetic (the heel strike forgets the
-    swing rate); its finite-difference estimate is at the level of the Jacobian error."""
+    swing rate); the exact (variational) Jacobian gives it at rounding level."""
     mult = simplest_cycle.multipliers
     pair = mult[np.abs(mult.imag) > 0.1]
     assert len(pair) == 2
     assert pair[0].real == pytest.approx(-0.190, abs=1.5e-3)
     assert abs(pair[0].imag) == pytest.approx(0.558, abs=1.5e-3)
-    assert abs(mult[-1]) < 1e-4
+    assert abs(mult[-1]) < 1e-12
     assert simplest_cycle.stable
 
 
@@ -39,8 +39,10 @@ def test_simplest_walker_default_guess_finds_long_period_gait(simplest_cycle):
     assert simplest_cycle.step_time > 3.7
     short = hg.find_limit_cycle(hg.SimplestWalker(gamma=0.009),
                                 hg.SimplestWalker.from_garcia([0.12, 0.24, -0.12, -0.12 * (1 - math.cos(0.24))]))
-    if short.success and short.step_time < 3.5:
-        assert not short.stable
+    # Garcia et al. (1998, abstract): "two period-one gait cycles, one of which is stable".
+    assert short.success, short.message
+    assert short.step_time < 3.5 and not short.stable and np.max(np.abs(short.multipliers)) > 1
+    assert abs(short.state[0] - simplest_cycle.state[0]) > 1e-3
 
 
 def test_simplest_walker_steady_speed_consistency(simplest_cycle):
