@@ -25,7 +25,7 @@ from ..hybrid.simulate import simulate
 from ..hybrid.model import DomainError, InvalidStateError
 from ..hybrid.tolerances import resolve_tol
 from .diagram import attractor_period
-from .sweep import _fresh, default_executor
+from .sweep import default_executor, fresh_copy
 
 __all__ = ["Basin", "basin_of_attraction", "BASIN_CLASSES"]
 
@@ -203,7 +203,7 @@ def basin_of_attraction(model, cycle, *, axes=(0, 1), span=(0.1, 0.5), n=(21, 21
     chunks = [zs[k:k + chunk] for k in range(0, len(zs), chunk)]
     own = executor is None
     ex = default_executor(max_workers) if own else executor
-    fm = _fresh(model)
+    fm = fresh_copy(model)
     res, interrupted = [], False
     futs = []
     try:

@@ -34,7 +34,6 @@ corrected onto the branch):
 """
 from __future__ import annotations
 
-import dataclasses
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -45,96 +44,9 @@ from ..hybrid.model import DomainError, InvalidStateError
 from ..hybrid.tolerances import resolve_tol
 from .jacobian import section_map_jacobian
 from .limit_cycle import LimitCycle, find_limit_cycle, section_map
+from .params import check_changeable, check_param, closed_loop_param, set_params, system_at
 
-__all__ = ["Bifurcation", "Branch", "continue_cycles", "switch_branch", "check_param", "set_params"]
-
-
-def set_params(model, values, setter=None):
-    """``model`` with the parameters ``values`` (dict) changed, through ``setter`` if given.
-
-    A ``setter(model, values) -> model`` handles coupled parameters (for example the
-    kneed walker's eq. (5), see :class:`hybridgait.analysis.KneedPhysical`); it must be
-    picklable (a module-level function or class) to run on a process pool.
-    """
-    if setter is None:
-        return model.with_params(**{k: float(v) for k, v in values.items()})
-    return setter(model, {k: float(v) for k, v in values.items()})
-
-
-def check_param(model, param, setter=None):
-    """Validate ``param`` as a numeric parameter of ``model`` (ValueError otherwise);
-    returns its current value.  With a ``setter``, its ``base(model, name)`` (if any)
-    gives the value."""
-    if setter is not None:
-        if not callable(setter):
-            raise ValueError(f"setter must be callable as setter(model, values) -> model, got "
-                             f"{type(setter).__name__} {setter!r}")
-        base = getattr(setter, "base", None)
-        return float(base(model, param)) if base is not None else float(getattr(model, param))
-    names = [f.name for f in dataclasses.fields(model)] if dataclasses.is_dataclass(model) else []
-    if param not in names:
-        raise ValueError(f"param must be one of {names} (the parameters of {type(model).__name__}), "
-                         f"got {param!r}")
-    return float(getattr(model, param))
-
-
-def _closed_loop_param(model, controller, param, setter):
-    """``(kind, value)`` of the closed loop's parameter ``param``: ``"gait"`` for a gait
-    parameter of the controller (``OUTPUT_PARAMETERS``), ``"law"`` for a parameter of
-    its law (``law_parameters()``, e.g. ``alpha`` or ``k2[5]``), ``"model"`` for a
-    parameter of the plant (the controller follows it, ``with_plant``); ValueError
-    otherwise."""
-    allowed = getattr(controller, "OUTPUT_PARAMETERS", None)
-    if allowed is None or not hasattr(controller, "with_plant"):
-        raise ValueError(f"controller must be a TwistingWalkingController, got {type(controller).__name__}")
-    law = controller.law_parameters()
-    if param in allowed or param in law:
-        if setter is not None:
-            raise ValueError(f"setter applies to model parameters; {param!r} is a parameter of the "
-                             "controller, changed without a setter")
-        if param in allowed:
-            return "gait", float(getattr(controller.outputs, param))
-        return "law", controller.law_parameter(param)
-    try:
-        return "model", check_param(model, param, setter)
-    except ValueError:
-        names = [f.name for f in dataclasses.fields(model)] if dataclasses.is_dataclass(model) else []
-        raise ValueError(f"with a controller, param must be one of its gait parameters {list(allowed)}, "
-                         f"a parameter of its law {list(law)} or a parameter of the plant "
-                         f"{names}, got {param!r}") from None
-
-
-def check_changeable(model, controller, param, kind, value, setter, direction=1.0):
-    """Raise ``ValueError`` if ``param`` cannot move away from ``value`` on its own (a
-    parameter tied to others by the model's checks, such as the kneed walker's eq. (5)
-    without a ``setter``): the system is built a relative 1e-6 away."""
-    probe = value + (1.0 if direction >= 0 else -1.0) * 1e-6 * max(1.0, abs(value))
-    try:
-        _system_at(model, controller, (param,), (kind,), (probe,), setter)
-    except ValueError as exc:
-        raise ValueError(f"{param} cannot be changed on its own ({exc}); pass setter= to change "
-                         "the parameters it is tied to (for the kneed walker's eq. (5), "
-                         "hybridgait.analysis.KneedPhysical)") from None
-
-
-def _system_at(model, controller, names, kinds, values, setter):
-    """``(model, controller)`` with the parameters ``names`` set to ``values``: open loop
-    (``controller`` None) by ``set_params``; closed loop by the ``kinds`` of
-    :func:`_closed_loop_param`, the plant's through ``set_params`` and
-    ``controller.with_plant``, the gait's through ``with_outputs``, the law's through
-    ``with_law_params``."""
-    if controller is None:
-        return set_params(model, dict(zip(names, values)), setter), None
-    plant = {n: v for n, k, v in zip(names, kinds, values) if k == "model"}
-    gait = {n: float(v) for n, k, v in zip(names, kinds, values) if k == "gait"}
-    law = {n: float(v) for n, k, v in zip(names, kinds, values) if k == "law"}
-    m = set_params(model, plant, setter) if plant else model
-    c = controller.with_plant(m) if plant else controller
-    if gait:
-        c = c.with_outputs(**gait)
-    if law:
-        c = c.with_law_params(**law)
-    return m, c
+__all__ = ["Bifurcation", "Branch", "continue_cycles", "switch_branch"]
 
 
 @dataclass(frozen=True)
@@ -300,14 +212,14 @@ class _Problem:
     With a ``controller`` (the 7-link biped's closed loop) ``param`` is a gait parameter
     of it, a scalar parameter of its law (the model is fixed) or a parameter of the
     plant (the controller closes the loop of the plant at ``p``): see
-    :func:`_closed_loop_param`.
+    :func:`~hybridgait.analysis.params.closed_loop_param`.
     """
 
     def __init__(self, model, param, period, tol, method, setter=None, backend="scipy",
                  controller=None):
         self.model, self.param, self.period, self.tol, self.method = model, param, period, tol, method
         self.setter, self.backend, self.controller = setter, backend, controller
-        self.kind = None if controller is None else _closed_loop_param(model, controller, param, setter)[0]
+        self.kind = None if controller is None else closed_loop_param(model, controller, param, setter)[0]
         self.d = self.section_at(None).dim
         self._at = {}
 
@@ -323,10 +235,10 @@ class _Problem:
 
     def system_at(self, p):
         """``(model, controller)`` at parameter value ``p`` (controller None for open-loop
-        models), see :func:`_system_at`."""
+        models), see :func:`~hybridgait.analysis.params.system_at`."""
         def make():
             try:
-                m, c = _system_at(self.model, self.controller, (self.param,), (self.kind,), (p,),
+                m, c = system_at(self.model, self.controller, (self.param,), (self.kind,), (p,),
                                   self.setter)
             except ValueError as exc:
                 raise _InvalidParameter(str(exc)) from None
@@ -518,7 +430,7 @@ def continue_cycles(model, param, *, start, stop, method="pseudo-arclength", ste
     if controller is None:
         p0 = check_param(model, param, setter)
     else:
-        p0 = _closed_loop_param(model, controller, param, setter)[1]
+        p0 = closed_loop_param(model, controller, param, setter)[1]
     check_options(backend, integrator, method_name="integrator")
     if backend == "fast":
         from ..fast import require

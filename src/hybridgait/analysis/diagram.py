@@ -18,7 +18,7 @@ from .._progress import progress_bar
 from ..hybrid.model import DomainError, InvalidStateError
 from ..hybrid.simulate import check_state, simulate
 from ..hybrid.tolerances import resolve_tol
-from .continuation import check_param, set_params
+from .params import check_param, set_params
 
 __all__ = ["BifurcationDiagram", "bifurcation_diagram", "attractor_period"]
 

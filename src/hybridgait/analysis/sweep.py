@@ -33,7 +33,7 @@ import numpy as np
 
 from ..hybrid.model import DomainError, InvalidStateError
 from ..hybrid.tolerances import resolve_tol
-from .continuation import _closed_loop_param, _system_at, check_changeable, check_param
+from .params import check_changeable, check_param, closed_loop_param, system_at
 from .limit_cycle import find_limit_cycle
 from .step_map import step_map
 
@@ -62,8 +62,9 @@ def default_executor(max_workers=None):
     return ProcessPoolExecutor(max_workers=max_workers or 2)
 
 
-def _fresh(model):
-    # A model caches its hybrid system (closures, not picklable); ship a fresh copy.
+def fresh_copy(model):
+    """A copy of ``model`` without its cached hybrid system (closures, not picklable):
+    what is shipped to worker processes."""
     return dataclasses.replace(model) if dataclasses.is_dataclass(model) else model
 
 
@@ -95,7 +96,7 @@ def _run_line(model, names, points, seed, period, tol, setter=None, backend="sci
     last = None
     for vals in points:
         try:
-            m, ctrl = _system_at(model, controller, names, kinds, vals, setter)
+            m, ctrl = system_at(model, controller, names, kinds, vals, setter)
         except ValueError as exc:  # an invalid parameter combination (the model's checks)
             rows.append(_row(model, names, vals, None, names_state, d) | {"message": f"invalid: {exc}"})
             continue
@@ -235,7 +236,7 @@ def sweep(model, params, *, start=None, period=1, continuation=True, executor=No
     if controller is None:
         kinds, base = None, tuple(check_param(model, n, setter) for n in names)
     else:
-        kinds, base = zip(*(_closed_loop_param(model, controller, n, setter) for n in names))
+        kinds, base = zip(*(closed_loop_param(model, controller, n, setter) for n in names))
     for i, n in enumerate(names):
         check_changeable(model, controller, n, None if kinds is None else kinds[i], base[i], setter)
     grids = []
@@ -252,7 +253,7 @@ def sweep(model, params, *, start=None, period=1, continuation=True, executor=No
         # is a grid point without a gait (an "invalid" row).
         for value in np.unique(v):
             try:
-                _system_at(model, controller, (n,), None if kinds is None else (kinds[i],),
+                system_at(model, controller, (n,), None if kinds is None else (kinds[i],),
                            (float(value),), setter)
             except ValueError as exc:
                 raise ValueError(f"params[{n!r}] holds {float(value)!r}, outside the range of "
@@ -317,7 +318,7 @@ def sweep(model, params, *, start=None, period=1, continuation=True, executor=No
             bar = None
     own = executor is None
     ex = default_executor(max_workers) if own else executor
-    fm = _fresh(model)
+    fm = fresh_copy(model)
     interrupted = False
     try:
         def run(tasks):
