@@ -157,6 +157,22 @@ def test_default_cap_ends_an_accumulation_that_would_never_reach_the_time_limit(
     assert tr.impacts[-1].t < 2 / (1 - 0.8)  # before the accumulation point t* = 10
 
 
+def test_the_step_jacobian_stops_zeno_bounces_and_undefined_resets_too():
+    """step_jacobian has its own stepping loop: the same Zeno cap, the same status for
+    a reset map raising DomainError (it looped to the time limit, or raised)."""
+    from hybridgait.analysis import step_jacobian
+
+    # guard_samples: with the variational equations DOP853's first step (the flow is a
+    # polynomial) jumps over the whole first flight, up and down again (see above).
+    tol = TOL.with_(max_impacts=30, guard_samples=4)
+    r = step_jacobian(BouncingBall(), [0.0, 1.0], tol=tol)
+    assert r.status == "invalid" and "Zeno" in r.message and "30 impacts" in r.message
+    r = step_jacobian(UndefinedBounce(), [0.0, 1.0], tol=tol)
+    assert r.status == "invalid" and "bounce undefined" in r.message
+    r = step_jacobian(BouncingBall(e=0.0), [0.0, 1.0], max_step_time=1.0)
+    assert r.status == "no_impact"
+
+
 def test_few_impacts_per_step_are_not_zeno():
     """Bounces that do not accumulate before the step ends are ordinary impacts."""
     tr = hg.simulate(BouncingBall(e=0.8, t_step=5.0), [0.0, 1.0], steps=1)

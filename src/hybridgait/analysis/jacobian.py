@@ -134,7 +134,7 @@ class StepJacobian:
 
 
 def step_jacobian(model, x, *, seed=None, tol=None, method="DOP853", controller=None,
-                  t0=0.0) -> StepJacobian:
+                  t0=0.0, max_step_time=None) -> StepJacobian:
     """The step map and its exact Jacobian at the start-of-step state ``x``.
 
     Parameters
@@ -151,6 +151,10 @@ def step_jacobian(model, x, *, seed=None, tol=None, method="DOP853", controller=
     controller : optional
         For actuated models (see :meth:`hybrid_system`).
     t0 : float
+    max_step_time : float, optional
+        Time limit of the step (default the model's ``max_step_time``), as in
+        :func:`~hybridgait.simulate`; so is ``tol.max_impacts``, the cap on impacts
+        that do not end the step.
 
     Returns
     -------
@@ -167,7 +171,11 @@ def step_jacobian(model, x, *, seed=None, tol=None, method="DOP853", controller=
     ph = hs.phases[name]
     xp = ph.from_full(x)
     Phi = fd_jacobian(ph.from_full, x) @ seed if ph.restrict is not None else seed.copy()
-    t, nfev, limit = check_start_time(t0), 0, model.max_step_time
+    t, nfev = check_start_time(t0), 0
+    limit = model.max_step_time if max_step_time is None else float(max_step_time)
+    if not limit > 0:
+        raise ValueError(f"max_step_time must be > 0, got {max_step_time!r}")
+    impacts = 0  # inside the step, not ending it (the Zeno guard of simulate)
     length = 0.0  # advanced by the footfalls inside the step (a stride's first heel strike)
 
     def fail(status, message):
@@ -193,7 +201,10 @@ def step_jacobian(model, x, *, seed=None, tol=None, method="DOP853", controller=
         te, xm = res.t_end, res.x_end[:m]
         Phi = res.x_end[m:].reshape(m, ncol)
         tr = hs.transition_for(name, g.name)
-        reset = tr.reset(te, xm)
+        try:
+            reset = tr.reset(te, xm)
+        except DomainError as exc:
+            return fail("invalid", f"{exc} at t = {te:.6g} ({g.name})")
         if not reset.ok:
             return fail("invalid", f"{reset.reason} at t = {te:.6g} ({g.name})")
         target = hs.phases[tr.target]
@@ -211,6 +222,11 @@ def step_jacobian(model, x, *, seed=None, tol=None, method="DOP853", controller=
             x_full = target.to_full(x_plus)
             return StepJacobian(True, "completed", "1 step(s) completed", x_full, E @ Phi_plus,
                                 te - t0, dT, length, nfev)
+        impacts += 1
+        if impacts >= tol.max_impacts:
+            return fail("invalid", f"Zeno-like impacts: {impacts} impacts without ending the step "
+                                   f"(tol.max_impacts = {tol.max_impacts}); the last, {g.name} at "
+                                   f"t = {te:.9g}")
         fp = np.asarray(target.rhs(te, x_plus), float)
         S = DR + np.outer(fp - DR @ fm, gx) / gdot
         Phi = S @ Phi
