@@ -48,6 +48,14 @@ from .params import check_changeable, check_param, closed_loop_param, set_params
 
 __all__ = ["Bifurcation", "Branch", "continue_cycles", "switch_branch"]
 
+#: A corrected point farther than this many steps from the last one jumped to another
+#: part of the solution curve: rejected, the step halved.
+MAX_CORRECTOR_JUMP = 3.0
+#: A located Neimark-Sacker point needs a complex pair (|imag| above the first) on the
+#: unit circle (|modulus - 1| below the second); the bialternate test also vanishes for
+#: real pairs with l_i l_j = 1, which these reject.
+NS_MIN_IMAG, NS_CIRCLE_TOL = 1e-6, 1e-4
+
 
 @dataclass(frozen=True)
 class Bifurcation:
@@ -506,7 +514,7 @@ def continue_cycles(model, param, *, start, stop, method="pseudo-arclength", ste
                     if r is not None:
                         u_new, (F, A, J), iters = r
                         # Reject a corrector that jumped to another part of the curve.
-                        if np.linalg.norm(u_new - u) < 3 * ds:
+                        if np.linalg.norm(u_new - u) < MAX_CORRECTOR_JUMP * ds:
                             t_new = prob.tangent(A, t)
                             new = (u_new, J, None)
             except _InvalidParameter as exc:  # the step left the parameter's valid range
@@ -645,7 +653,7 @@ def _locate(prob, kind, i, ua, ub, fa, fb, locate_tol, method):
     test = _tests(c.jacobian)[kind]
     if kind == "neimark_sacker":
         lam = c.multipliers
-        on_circle = [m for m in lam if abs(m.imag) > 1e-6 and abs(abs(m) - 1.0) < 1e-4]
+        on_circle = [m for m in lam if abs(m.imag) > NS_MIN_IMAG and abs(abs(m) - 1.0) < NS_CIRCLE_TOL]
         if not on_circle:
             return None
     return Bifurcation(kind, float(u[-1]), c, i, float(test), locate_tol)

@@ -20,6 +20,10 @@ from .step_map import StepResult, step_map
 
 __all__ = ["LimitCycle", "find_limit_cycle", "section_map", "section_jacobian"]
 
+#: Newton's damped step: accepted when the residual falls by the factor
+#: ``1 - ARMIJO * lam`` (Armijo's sufficient decrease); halved down to ``MIN_DAMPING``.
+ARMIJO, MIN_DAMPING = 1e-4, 1e-4
+
 
 @dataclass(frozen=True)
 class LimitCycle:
@@ -258,10 +262,10 @@ def find_limit_cycle(model, guess=None, *, period=1, tol=None, method="DOP853", 
         while True:
             z_try = z + lam * dz
             f_try, steps_try = section_map(model, z_try, **kw)
-            if f_try is not None and np.max(np.abs(f_try - z_try)) < (1 - 1e-4 * lam) * res:
+            if f_try is not None and np.max(np.abs(f_try - z_try)) < (1 - ARMIJO * lam) * res:
                 break
             lam *= 0.5
-            if lam < 1e-4:
+            if lam < MIN_DAMPING:
                 return _failed(f"line search failed at residual {res:.3g}", it, d, period, names, model=model)
         z, F, steps = z_try, f_try - z_try, steps_try
         it += 1
