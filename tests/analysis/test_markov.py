@@ -497,3 +497,33 @@ def test_an_unconverged_eigenvalue_is_nan_not_a_number(monkeypatch):
     m, lam, q, bound = _solve(_substochastic(600, 0.9).tocsr(), np.full(600, 0.1))
     np.testing.assert_allclose(m, 10.0, rtol=1e-9)
     assert math.isnan(lam) and np.isnan(q).all() and bound <= 1e-10
+
+
+def test_an_interrupted_refinement_returns_the_last_round_solved(wheel, monkeypatch):
+    """Ctrl-C during refinement round 3 returns round 2's chain (the same as refine=2),
+    marked interrupted; during the base mesh there is nothing to return."""
+    from hybridgait.analysis import markov
+
+    m, cycle = wheel
+    two = markov_mfpt(m, cycle, terrain=TERRAIN, refine=2, backend=_backend())
+    real, calls = markov._refined_points, {"n": 0}
+
+    def refined_points(*args, **kwargs):
+        calls["n"] += 1
+        if calls["n"] == 3:
+            raise KeyboardInterrupt
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(markov, "_refined_points", refined_points)
+    r = markov_mfpt(m, cycle, terrain=TERRAIN, refine=10, backend=_backend())
+    assert r.interrupted and r.refinements == 2 and "interrupted" in repr(r)
+    assert r.mfpt == two.mfpt and len(r.points) == len(two.points) and not two.interrupted
+    assert [h.mfpt for h in r.history] == [h.mfpt for h in two.history]
+    assert [h.points for h in r.history] == [h.points for h in two.history]
+
+    def explore(*args, **kwargs):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(markov, "_explore", explore)
+    with pytest.raises(KeyboardInterrupt):
+        markov_mfpt(m, cycle, terrain=TERRAIN, backend=_backend())

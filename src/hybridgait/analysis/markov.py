@@ -156,6 +156,9 @@ class MarkovMFPT:
     history : tuple of MeshRound
         The MFPT on every mesh of the run, the base mesh first and the result's own
         last: its convergence in the refinement.
+    interrupted : bool
+        The run was stopped by the user (Ctrl-C) during a refinement round: the result
+        is the last round completed (``history`` ends with it).
     """
 
     mfpt: float
@@ -178,6 +181,7 @@ class MarkovMFPT:
     interpolation: str = "barycentric"
     solve_error: float = 0.0
     history: tuple = ()
+    interrupted: bool = False
 
     @property
     def refinements(self) -> int:
@@ -197,7 +201,8 @@ class MarkovMFPT:
             text += f", {self.refinements} refinements"
         if self.interpolation == "nearest":
             text += ", nearest point"
-        return text if self.complete else text + " (incomplete: max_points)"
+        text = text if self.complete else text + " (incomplete: max_points)"
+        return text + " (interrupted)" if self.interrupted else text
 
     @property
     def leave_share(self) -> float:
@@ -230,7 +235,8 @@ class MarkovMFPT:
         mesh = ("x".join(str(g.size) for g in self.grid) if self.mesh_kind == "grid"
                 else f"{self.mesh_size} reachable (radius {self.radius:g}"
                      f"{f', {self.refinements} refinements' if self.refinements else ''}"
-                     f"{'' if self.complete else ', incomplete'})")
+                     f"{'' if self.complete else ', incomplete'}"
+                     f"{', interrupted' if self.interrupted else ''})")
         if self.interpolation == "nearest":
             mesh += ", nearest"
         return (f"MarkovMFPT(mfpt={self.mfpt:.6g} steps, metastable_mfpt={self.metastable_mfpt:.6g} steps, "
@@ -594,7 +600,8 @@ def markov_mfpt(model, cycle, *, terrain, mesh="reachable", span=None, span_fact
         on the fast backend, against 51.02 by Monte Carlo, where the unrefined mesh
         needs 68 000 points for 50.80; the rimless wheel: 33.87 steps at 780 points
         against 33.93).  ``history`` lists every round: refine until the MFPT stops
-        changing.  A rectangular mesh is not refined.
+        changing.  A rectangular mesh is not refined.  Ctrl-C during a round returns
+        the last round solved (``interrupted=True``).
     refine_fraction : float
         Share of the error indicator marked in each refinement round, in (0, 1].
     max_points : int, optional
@@ -710,36 +717,47 @@ def markov_mfpt(model, cycle, *, terrain, mesh="reachable", span=None, span_fact
         bar.update()
     gait_images = _gait_images(chain, cycle)
     history, level = [], 0
-    while True:
-        locator = make_locator(points, complete)
-        located = _locate(locator, images)
-        T, fail, leave = _transitions(chain, images, located)
-        m, lam, q, bound = _solve(T, fail + leave)
-        e0 = _first_step(chain, locator, gait_images, len(points))
-        first = 1.0 + float(e0[e0 > 0] @ m[e0 > 0])
-        # An eigenvalue within rounding of 1 is a state set that (numerically) never
-        # fails; NaN when ARPACK did not converge on it.
-        meta = math.nan if math.isnan(lam) else 1.0 / (1.0 - lam) if lam < 1.0 - 1e-12 else math.inf
-        history.append(MeshRound(len(points), chain.maps, first, meta,
-                                 float(radius) * 2.0 ** (-level / d) if reachable else math.nan))
-        if len(history) > refine or not (complete and math.isfinite(first)) or len(points) >= max_points:
-            break
-        bary = locator if interpolation == "barycentric" else _Scattered(points, whiten, float(radius),
-                                                                         "barycentric", complete)
-        new, level = _refined_points(chain, points, images, whiten, m, _visits(T, e0, np.isfinite(m)),
-                                     bary, located if bary is locator else _locate(bary, images),
-                                     refine_fraction, float(radius), level, max_points - len(points))
-        if not len(new):
-            break
-        points, images, complete = _explore(chain, new, whiten, float(radius), int(max_points), bar,
-                                            points, images)
-    bar.close()
+    done = None  # the last round solved: what an interrupted refinement returns
+    try:
+        while True:
+            locator = make_locator(points, complete)
+            located = _locate(locator, images)
+            T, fail, leave = _transitions(chain, images, located)
+            m, lam, q, bound = _solve(T, fail + leave)
+            e0 = _first_step(chain, locator, gait_images, len(points))
+            first = 1.0 + float(e0[e0 > 0] @ m[e0 > 0])
+            # An eigenvalue within rounding of 1 is a state set that (numerically) never
+            # fails; NaN when ARPACK did not converge on it.
+            meta = math.nan if math.isnan(lam) else 1.0 / (1.0 - lam) if lam < 1.0 - 1e-12 else math.inf
+            history.append(MeshRound(len(points), chain.maps, first, meta,
+                                     float(radius) * 2.0 ** (-level / d) if reachable else math.nan))
+            done = (points, complete, m, lam, q, bound, fail, leave, first, meta, chain.maps,
+                    chain.failed_maps, tuple(history))
+            if len(history) > refine or not (complete and math.isfinite(first)) or len(points) >= max_points:
+                break
+            bary = locator if interpolation == "barycentric" else _Scattered(points, whiten, float(radius),
+                                                                             "barycentric", complete)
+            new, level = _refined_points(chain, points, images, whiten, m, _visits(T, e0, np.isfinite(m)),
+                                         bary, located if bary is locator else _locate(bary, images),
+                                         refine_fraction, float(radius), level, max_points - len(points))
+            if not len(new):
+                break
+            points, images, complete = _explore(chain, new, whiten, float(radius), int(max_points), bar,
+                                                points, images)
+        interrupted = False
+    except KeyboardInterrupt:
+        if done is None:  # not even the base mesh solved: nothing to return
+            raise
+        interrupted = True
+    finally:
+        bar.close()
+    points, complete, m, lam, q, bound, fail, leave, first, meta, maps, failed_maps, rounds = done
     shape = (R,) + ((len(points),) if reachable else tuple(n))
     return MarkovMFPT(float(first), float(meta), lam, terrain, () if reachable else grid, names,
                       m.reshape(shape), fail.reshape(shape), leave.reshape(shape), q.reshape(shape),
-                      chain.maps, chain.failed_maps, model, points, "reachable" if reachable else "grid",
+                      maps, failed_maps, model, points, "reachable" if reachable else "grid",
                       float(radius) if reachable else math.nan, complete, interpolation, bound,
-                      tuple(history))
+                      rounds, interrupted)
 
 
 def _locate(locator, images):
