@@ -22,6 +22,7 @@ import argparse
 import dataclasses
 import json
 import math
+import os
 import sys
 
 __all__ = ["main", "MODELS"]
@@ -670,6 +671,10 @@ def _parser():
 
 def main(argv=None) -> int:
     """Entry point of the ``hybridgait`` script; returns the exit code."""
+    if argv is None:
+        # The command line writes figures and animations only: no display needed
+        # (a user's MPLBACKEND wins; an in-process call keeps its own backend).
+        os.environ.setdefault("MPLBACKEND", "Agg")
     argv = sys.argv[1:] if argv is None else list(argv)
     parser = _parser()
     try:
@@ -688,7 +693,6 @@ def main(argv=None) -> int:
         return 2
     except BrokenPipeError:
         # stdout closed early (``hybridgait ... --json | head``): not an error of ours.
-        import os
 
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return 0

@@ -47,12 +47,18 @@ def test_a_crossing_whose_location_fails_is_reported_not_dropped(simplest, branc
 
     prob = _Problem(simplest, "gamma", 1, hg.Tolerances(), "DOP853", None, "scipy", None)
 
+    from hybridgait.analysis.continuation import _InvalidParameter
+
     class FailingCorrector:
         def correct(self, pred, e):
             return None
 
         def __getattr__(self, name):
             return getattr(prob, name)
+
+    class CorrectorLeavingTheRange(FailingCorrector):
+        def correct(self, pred, e):
+            raise _InvalidParameter("the corrector crossed the parameter's edge")
 
     us = [np.r_[simplest.hybrid.section.reduce(c.state), v] for v, c in zip(branch.values, branch.cycles)]
     Js = [c.jacobian for c in branch.cycles]
@@ -63,6 +69,9 @@ def test_a_crossing_whose_location_fails_is_reported_not_dropped(simplest, branc
     assert pd.value in (branch.values[pd.index], branch.values[pd.index + 1])
     assert abs(pd.value - ref.value) < abs(branch.values[pd.index + 1] - branch.values[pd.index])
     assert pd.cycle.success and "not located" in repr(pd)
+    (pd2,) = [b for b in _locate_all(CorrectorLeavingTheRange(), us, Js, 1e-10, "pseudo-arclength")
+              if b.kind == "period_doubling"]
+    assert not pd2.located and pd2.value == pd.value
 
 
 def test_natural_and_arclength_agree(simplest, simplest_cycle, branch):

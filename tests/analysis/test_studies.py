@@ -202,3 +202,23 @@ def test_sweep_refuses_a_results_file_of_another_grid_and_bad_input_early(tmp_pa
     with pytest.raises(FileNotFoundError, match="directory"):
         sweep(w, {"gamma": [0.05]}, results_file=tmp_path / "missing" / "x.jsonl", progress=False)
     ex.shutdown()
+
+
+def test_sweep_rows_for_points_the_model_refuses_and_valid_2d_combinations():
+    """A closed loop the plant cannot walk (a commanded step out of reach) is an
+    "invalid" row, not an exception ending the sweep; a 2-D grid value valid with some
+    value of the other axis is accepted (each combination is then a row)."""
+    from hybridgait.control import TwistingWalkingController
+
+    ex = ThreadPoolExecutor(1)
+    robot = hg.Biped7()
+    df = sweep(robot, {"step_length": [1.2, 1.3]}, controller=TwistingWalkingController(robot),
+               continuation=False, executor=ex, progress=False)
+    assert not df["exists"].any() and all("out of reach" in m for m in df["message"])
+    # l = 0.45 is valid with a1 = 0.3 though not with the base a1 = 0.5
+    w = hg.AsymmetricCompassGait(a1=0.5, a2=0.3)
+    with pytest.raises(ValueError):
+        w.with_params(l=0.45)
+    df = sweep(w, {"a1": [0.3, 0.4], "l": [0.45, 1.0]}, continuation=False, executor=ex, progress=False)
+    assert len(df) == 4 and df["exists"].sum() >= 3
+    ex.shutdown()

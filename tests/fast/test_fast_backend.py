@@ -113,6 +113,9 @@ def test_recorded_simulation_matches_reference(model_and_cycle):
     ref = hg.simulate(model, cycle.state, steps=3, tol=TOL)
     got = hg.simulate(model, cycle.state, steps=3, tol=TOL, backend="fast")
     assert got.status == ref.status == "completed" and got.steps == 3
+    # Like the reference's, the trajectory knows its model (units, plots, saving).
+    assert got.model == model and got.unit_of_time == ref.unit_of_time
+    assert hg.simulate(model, cycle.state, steps=1, tol=TOL, backend="fast", record=False).model == model
     assert got.x.shape == ref.x.shape and np.all(np.diff(got.t) >= 0)
     assert got.phase_names == ref.phase_names and np.array_equal(got.phase, ref.phase)
     for gi, ri in zip(got.impacts, ref.impacts):

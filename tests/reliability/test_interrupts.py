@@ -9,14 +9,15 @@ from hybridgait.analysis import basin_of_attraction, bifurcation_diagram, contin
 
 
 class InterruptAfter:
-    """A plain ``gamma`` setter that raises KeyboardInterrupt from its ``n``-th call on."""
+    """A plain ``gamma`` setter that raises KeyboardInterrupt from its ``n``-th call on
+    (only at that call with ``once``)."""
 
-    def __init__(self, n):
-        self.n, self.calls = n, 0
+    def __init__(self, n, once=False):
+        self.n, self.once, self.calls = n, once, 0
 
     def __call__(self, model, values):
         self.calls += 1
-        if self.calls >= self.n:
+        if self.calls == self.n or (self.calls > self.n and not self.once):
             raise KeyboardInterrupt
         return model.with_params(**values)
 
@@ -41,14 +42,21 @@ def test_interrupted_diagram_keeps_the_finished_values(simplest):
     assert not bifurcation_diagram(simplest, "gamma", values[:2], transient=10, record=4).interrupted
 
 
-def test_interrupted_sweep_returns_the_finished_lines(compass):
+def test_interrupted_sweep_returns_the_finished_lines_and_drops_the_rest(compass):
+    """On the caller's executor too: the lines not started are cancelled (the command
+    line's executor waited for every queued line after a Ctrl-C)."""
     from concurrent.futures import ThreadPoolExecutor
 
-    with ThreadPoolExecutor(1) as ex:
-        df = sweep(compass, {"gamma": [0.03, 0.04, 0.05, 0.06]}, continuation=False, executor=ex,
-                   progress=False, setter=InterruptAfter(8))
-    assert df.attrs["interrupted"] and 0 < len(df) < 4
-    assert set(df["gamma"]) <= {0.03, 0.04, 0.05, 0.06}
+    values = [0.03, 0.035, 0.04, 0.045, 0.05, 0.055, 0.06]
+    setter = InterruptAfter(12, once=True)  # later lines would run normally
+    ex = ThreadPoolExecutor(1)
+    df = sweep(compass, {"gamma": values}, continuation=False, executor=ex, progress=False,
+               setter=setter)
+    calls = setter.calls
+    ex.shutdown(wait=True)
+    assert df.attrs["interrupted"] and 0 < len(df) < len(values)
+    assert set(df["gamma"]) <= set(values)
+    assert setter.calls == calls  # nothing ran after the interrupt
 
 
 def test_interrupted_basin_labels_the_rest(compass, compass_cycle, monkeypatch):

@@ -633,15 +633,20 @@ def _locate(prob, kind, i, ua, ub, fa, fb, locate_tol, method):
 
     def unlocated():
         # The sign change is real (the branch's own points): report it at the end point
-        # nearer the zero rather than drop it.
+        # nearer the zero rather than drop it; a Neimark-Sacker test only if a complex
+        # pair is there (the test also changes sign for real pairs through l_i l_j = 1).
         u_end = ua if abs(fa) <= abs(fb) else ub
         c_end = prob.cycle(u_end)
+        if kind == "neimark_sacker" and not any(abs(m.imag) > NS_MIN_IMAG for m in c_end.multipliers):
+            return None
         return Bifurcation(kind, float(u_end[-1]), c_end, i, float(min(fa, fb, key=abs)), s_len,
                            located=False)
 
     try:
         s_star = brentq(f, 0.0, s_len, xtol=locate_tol, rtol=4 * np.finfo(float).eps)
-    except RuntimeError:  # a corrector inside the bracket failed
+    except (RuntimeError, _InvalidParameter, np.linalg.LinAlgError):
+        # A corrector inside the bracket failed, left the parameter's range, or gave a
+        # Jacobian the test functions cannot use.
         return unlocated()
     u, c = point(s_star)
     if u is None:

@@ -96,11 +96,9 @@ def _run_line(model, names, points, seed, period, tol, setter=None, backend="sci
     last = None
     for vals in points:
         try:
+            # The model's (and controller's) checks: an invalid parameter combination, a
+            # closed loop the plant cannot walk (unequal legs, a step out of reach).
             m, ctrl = system_at(model, controller, names, kinds, vals, setter)
-        except ValueError as exc:  # an invalid parameter combination (the model's checks)
-            rows.append(_row(model, names, vals, None, names_state, d) | {"message": f"invalid: {exc}"})
-            continue
-        try:
             sec_m = m.hybrid_system(controller=ctrl).section
             # A neighbour's cycle is carried over on the section, not as a full state: the
             # section constraint can depend on the swept parameter (the rimless wheel's
@@ -111,6 +109,10 @@ def _run_line(model, names, points, seed, period, tol, setter=None, backend="sci
                 g = m.default_guess()
             else:
                 g = closed_loop_guess(m, ctrl, tol=tol, backend=backend)
+        except ValueError as exc:
+            rows.append(_row(model, names, vals, None, names_state, d) | {"message": f"invalid: {exc}"})
+            continue
+        try:
             c = find_limit_cycle(m, g, period=period, tol=tol, backend=backend, controller=ctrl)
         except (InvalidStateError, DomainError) as exc:  # a guess outside the state domain
             rows.append(_row(model, names, vals, None, names_state, d) | {"message": f"invalid: {exc}"})
@@ -159,6 +161,32 @@ def _check_record(path, key, rows, names, points):
     if stored != [tuple(float(v) for v in p) for p in points]:
         raise ValueError(f"results_file {str(path)!r} holds line {key!r} of another sweep "
                          f"(parameters {names} at other values); use a new file for this grid")
+
+
+def _check_grid_values(model, controller, names, kinds, grids, setter):
+    """``ValueError`` for a grid value outside its parameter's range: valid with none of
+    the other axis' values (with the base model's, on a 1-D grid).  A combination of
+    two values the model refuses stays a grid point without a gait (an "invalid" row)."""
+    def error(vals):
+        try:
+            system_at(model, controller, names, kinds, vals, setter)
+        except ValueError as exc:
+            return exc
+        return None
+
+    for i, n in enumerate(names):
+        others = np.unique(grids[1 - i]) if len(names) == 2 else [None]
+        for value in np.unique(grids[i]):
+            exc = None
+            for w in others:
+                vals = (float(value),) if w is None else tuple(
+                    float(value) if k == i else float(w) for k in range(2))
+                exc = error(vals)
+                if exc is None:
+                    break
+            if exc is not None:
+                raise ValueError(f"params[{n!r}] holds {float(value)!r}, outside the range of "
+                                 f"{n}: {exc}") from None
 
 
 def _split(values, v0):
@@ -248,17 +276,8 @@ def sweep(model, params, *, start=None, period=1, continuation=True, executor=No
         if v.size == 0 or not np.all(np.isfinite(v)):
             raise ValueError(f"params[{n!r}] must be a non-empty sequence of finite numbers, "
                              f"got {params[n]!r}")
-        # Each value alone (the others at the base model's): outside the parameter's
-        # range is bad input, raised now; a combination of two values the model refuses
-        # is a grid point without a gait (an "invalid" row).
-        for value in np.unique(v):
-            try:
-                system_at(model, controller, (n,), None if kinds is None else (kinds[i],),
-                           (float(value),), setter)
-            except ValueError as exc:
-                raise ValueError(f"params[{n!r}] holds {float(value)!r}, outside the range of "
-                                 f"{n}: {exc}") from None
         grids.append(v)
+    _check_grid_values(model, controller, names, kinds, grids, setter)
     if executor is not None and not isinstance(executor, Executor) and not hasattr(executor, "submit"):
         raise ValueError(f"executor must be a concurrent.futures.Executor, got {type(executor).__name__}")
     if max_workers is not None and not (isinstance(max_workers, (int, np.integer))
@@ -320,6 +339,7 @@ def sweep(model, params, *, start=None, period=1, continuation=True, executor=No
     ex = default_executor(max_workers) if own else executor
     fm = fresh_copy(model)
     interrupted = False
+    pending = []  # every submitted task: cancelled if the user stops the sweep
     try:
         def run(tasks):
             futures = {}
@@ -332,8 +352,10 @@ def sweep(model, params, *, start=None, period=1, continuation=True, executor=No
                 if not pts:
                     done[key] = []
                     continue
-                futures[ex.submit(_run_line, fm, names, pts, sd, period, tol, setter, backend,
-                                  controller, kinds)] = key
+                fut = ex.submit(_run_line, fm, names, pts, sd, period, tol, setter, backend,
+                                controller, kinds)
+                futures[fut] = key
+                pending.append(fut)
             for fut in as_completed(futures):
                 key = futures[fut]
                 rows = fut.result()
@@ -362,6 +384,8 @@ def sweep(model, params, *, start=None, period=1, continuation=True, executor=No
             run(stage2)
     except KeyboardInterrupt:  # stopped by the user: the finished lines are the result
         interrupted = True
+        for fut in pending:  # on any executor, the lines not started are dropped
+            fut.cancel()
     finally:
         if bar is not None:
             bar.close()

@@ -307,7 +307,7 @@ def simulate_fast(model, x0, *, steps=1, tol=None, method="DOP853", t0=0.0, phas
         x_arr = rec_x[:k_rec].copy()
     signals = hs.signals(t_arr, x_arr, p_arr) if hs.signals is not None else {}
     return Trajectory(t_arr, x_arr, p_arr, phase_names, tuple(model.state_names), tuple(impacts),
-                      st, message, int(done), int(nfev), signals)
+                      st, message, int(done), int(nfev), signals, model)
 
 
 def _impulse_dim(b, src, kind):
@@ -406,7 +406,7 @@ def _simulate_packed(model, b, x0, x_phase, ph0, steps, tolv, limit, t0):
                                                                      steps, tolv, limit)
     last = impacts[-1].state_plus if impacts and st == "completed" else x_end
     return Trajectory(np.array([t0, t_end]), np.array([x0, last]), np.array([ph0, ph]), b.spec.phases,
-                      tuple(model.state_names), impacts, st, message, done, nfev, {})
+                      tuple(model.state_names), impacts, st, message, done, nfev, {}, model)
 
 
 def _tolv_cached(b, tol, t0):

@@ -1,27 +1,19 @@
 """Figures written straight to files, head-less (used by the command line).
 
 Each function saves to ``path`` (creating its folder) and closes the figure, so a
-long-running process does not accumulate figures.  In a process that has not
-imported pyplot yet (the command line) they select the Agg backend first, so no
-display is needed; a process that already has pyplot (a notebook, a script drawing
-its own figures) keeps its backend.
+long-running process does not accumulate figures.  They draw with the process's
+matplotlib backend and never show a window, so a notebook's backend is left alone;
+the command line selects Agg (``MPLBACKEND``, unless set) so it needs no display.
 """
 from __future__ import annotations
 
-import sys
 from pathlib import Path
-
-import matplotlib
 
 __all__ = ["save_cycle_figure", "save_trajectory_figure", "save_trajectory_animation",
            "save_branch_figure", "save_sweep_figure"]
 
 
 def _pyplot():
-    """pyplot, on the non-interactive Agg backend unless pyplot was already imported
-    (whose backend, for example a notebook's, is not switched under the user)."""
-    if "matplotlib.pyplot" not in sys.modules:
-        matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     return plt

@@ -13,6 +13,12 @@ LINK_STYLES = (dict(ls="-", color="tab:blue"), dict(ls="--", color="tab:orange")
 LINK_LABELS = ("stance leg (1)", "thigh (2)", "shank (3)")
 
 
+def _time_unit(traj):
+    """The trajectory's time unit: its own (SI after ``physical_trajectory``), its
+    model's, or the kneed walker's normalized ``sqrt(a1/g)``."""
+    return traj.time_unit or getattr(traj.model, "time_unit", "sqrt(a1/g)")
+
+
 def plot_kneed_time_series(traj, *, axes=None, time_unit=None):
     """Angles (top) and rates (bottom) of the three links against time (Fig. 5).
 
@@ -25,7 +31,7 @@ def plot_kneed_time_series(traj, *, axes=None, time_unit=None):
     """
     if axes is None:
         _, axes = plt.subplots(2, 1, sharex=True, figsize=(8, 6))
-    time_unit = traj.unit_of_time if time_unit is None else time_unit
+    time_unit = _time_unit(traj) if time_unit is None else time_unit
     ax_a, ax_r = axes
     plot_trajectory(traj, ["th1", "th2", "th3"], ax=ax_a, labels=LINK_LABELS, styles=LINK_STYLES)
     plot_trajectory(traj, ["dth1", "dth2", "dth3"], ax=ax_r, labels=LINK_LABELS, styles=LINK_STYLES)
@@ -48,7 +54,7 @@ def plot_kneed_phase_planes(traj, *, axes=None, rate_unit=None):
     if axes is None:
         _, axes = plt.subplots(1, 3, figsize=(13, 4))
     if rate_unit is None:
-        unit = traj.unit_of_time
+        unit = _time_unit(traj)
         rate_unit = "sqrt(g/a1)" if unit == "sqrt(a1/g)" else f"rad/{unit}"
     for k, ax in enumerate(axes):
         plot_phase_portrait(traj, f"th{k + 1}", f"dth{k + 1}", ax=ax, label=LINK_LABELS[k],
