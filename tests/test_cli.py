@@ -224,14 +224,14 @@ def test_terrain_chain_matches_the_api(tmp_path):
     from hybridgait.analysis import DiscreteSlopes, first_passage, markov_mfpt
 
     rc, out, err = run("terrain", "rimless", "--sigma", "0.012", "--walkers", "4", "--max-steps", "50",
-                       "--chain", "5", "--radius", "0.05", "--refine", "3", "--interpolation",
+                       "--chain", "5", "--radius", "0.1", "--refine", "2", "--interpolation",
                        "nearest", "--no-progress", "--save", tmp_path / "t.npz", "--json")
     assert rc == 0, err
     doc = json.loads(out)["markov_chain"]
     model = hg.RimlessWheel()
     cycle = hg.find_limit_cycle(model)
     terrain = DiscreteSlopes.gaussian(0.012, 5)
-    ref = markov_mfpt(model, cycle, terrain=terrain, radius=0.05, refine=3, interpolation="nearest")
+    ref = markov_mfpt(model, cycle, terrain=terrain, radius=0.1, refine=2, interpolation="nearest")
     assert doc["mfpt"] == pytest.approx(ref.mfpt, rel=1e-9)
     assert (doc["mesh_size"], doc["ramps"], doc["interpolation"]) == (ref.mesh_size, 5, "nearest")
     assert doc["refinements"] == ref.refinements == len(doc["history"]) - 1
