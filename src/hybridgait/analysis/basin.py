@@ -158,7 +158,7 @@ def basin_of_attraction(model, cycle, *, axes=(0, 1), span=(0.1, 0.5), n=(21, 21
     -------
     Basin
     """
-    from ..hybrid.simulate import check_model
+    from ..hybrid.simulate import check_model, check_positive_number
     from .terrain import _check_cycle_model
 
     check_model(model)
@@ -181,10 +181,7 @@ def basin_of_attraction(model, cycle, *, axes=(0, 1), span=(0.1, 0.5), n=(21, 21
     for name, v in (("steps", steps), ("max_period", max_period), ("check", check), ("chunk", chunk)):
         if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < 1:
             raise ValueError(f"{name} must be an integer >= 1, got {v!r}")
-    if isinstance(converge_tol, bool) or not isinstance(converge_tol, (int, float, np.integer, np.floating)) \
-            or not (np.isfinite(converge_tol) and converge_tol > 0):
-        raise ValueError(f"converge_tol must be a finite number > 0 (max-norm on the section), "
-                         f"got {converge_tol!r}")
+    check_positive_number("converge_tol", converge_tol, "max-norm on the section")
     if max_workers is not None and (isinstance(max_workers, bool) or not isinstance(max_workers, (int, np.integer))
                                     or max_workers < 1):
         raise ValueError(f"max_workers must be an integer >= 1 or None, got {max_workers!r}")

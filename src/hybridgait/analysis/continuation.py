@@ -431,7 +431,7 @@ def continue_cycles(model, param, *, start, stop, method="pseudo-arclength", ste
     -------
     Branch
     """
-    from ..hybrid.simulate import check_model, check_options
+    from ..hybrid.simulate import check_model, check_options, check_positive_number
 
     check_model(model)
     tol = resolve_tol(tol)
@@ -460,9 +460,7 @@ def continue_cycles(model, param, *, start, stop, method="pseudo-arclength", ste
             or not np.isfinite(stop):
         raise ValueError(f"stop must be a finite value of {param}, got {stop!r}")
     stop = float(stop)
-    if isinstance(locate_tol, bool) or not isinstance(locate_tol, (int, float, np.integer, np.floating)) \
-            or not (np.isfinite(locate_tol) and locate_tol > 0):
-        raise ValueError(f"locate_tol must be a finite number > 0 (arclength), got {locate_tol!r}")
+    check_positive_number("locate_tol", locate_tol, "arclength")
     if stop == p0:
         raise ValueError(f"stop must differ from the start value {param} = {p0!r}")
     direction = np.sign(stop - p0)

@@ -16,7 +16,7 @@ import numpy as np
 
 from .._progress import progress_bar
 from ..hybrid.model import DomainError, InvalidStateError
-from ..hybrid.simulate import check_state, simulate
+from ..hybrid.simulate import check_positive_number, check_state, simulate
 from ..hybrid.tolerances import resolve_tol
 from .params import check_param, set_params
 
@@ -158,9 +158,7 @@ def bifurcation_diagram(model, param, values, *, x0=None, transient=100, record=
         values = np.array([np.nan])
     if values.size == 0 or not np.all(np.isfinite(values)):
         raise ValueError(f"values must be a non-empty sequence of finite values of {param}")
-    if isinstance(period_tol, bool) or not isinstance(period_tol, (int, float, np.integer, np.floating)) \
-            or not (np.isfinite(period_tol) and period_tol > 0):
-        raise ValueError(f"period_tol must be a finite number > 0 (max-norm distance), got {period_tol!r}")
+    check_positive_number("period_tol", period_tol, "max-norm distance")
     for name, v in (("transient", transient), ("record", record), ("max_period", max_period)):
         if not (isinstance(v, (int, np.integer)) and v >= (0 if name == "transient" else 1)):
             raise ValueError(f"{name} must be a non-negative integer (record, max_period >= 1), got {v!r}")

@@ -74,7 +74,7 @@ from itertools import product
 
 import numpy as np
 
-from ..hybrid.simulate import check_options
+from ..hybrid.simulate import check_options, check_positive_number
 from ..hybrid.tolerances import resolve_tol
 from .step_map import step_map
 from .terrain import DiscreteSlopes, _check_count, _check_cycle_model, _check_model, gait_sensitivity
@@ -698,11 +698,9 @@ def markov_mfpt(model, cycle, *, terrain, mesh="reachable", span=None, span_fact
         if len(n) != d or not all(isinstance(k, (int, np.integer)) and not isinstance(k, bool)
                                   and k >= 2 for k in n):
             raise ValueError(f"mesh must be {mesh_kinds}, got {mesh!r}")
-        if span is None and not (isinstance(span_factor, (int, float, np.integer, np.floating))
-                                 and not isinstance(span_factor, bool) and math.isfinite(span_factor)
-                                 and span_factor > 0):
-            raise ValueError(f"span_factor must be a finite number > 0 (standard deviations of the "
-                             f"stationary spread), got {span_factor!r}")
+        if span is None:
+            check_positive_number("span_factor", span_factor,
+                                  "standard deviations of the stationary spread")
         if span is None:
             sd = np.sqrt(np.maximum(np.diag(_stationary_cov(model, cycle, terrain, zs, tol)), 0.0))
             span = np.maximum(span_factor * sd, 1e-6 * np.maximum(1.0, np.abs(zs)))

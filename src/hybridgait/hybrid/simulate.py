@@ -50,6 +50,15 @@ def check_start_time(t0) -> float:
     return float(t0)
 
 
+def check_positive_number(name, value, meaning) -> float:
+    """``value`` as a float; ``ValueError`` naming ``name`` and what it means unless it
+    is a finite real number > 0 (not a bool)."""
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)) \
+            or not (math.isfinite(value) and value > 0):
+        raise ValueError(f"{name} must be a finite number > 0 ({meaning}), got {value!r}")
+    return float(value)
+
+
 def state_check(model):
     """The model's physical start-state check ``validate_state(x, name)`` with its
     ``ValueError`` raised as :class:`InvalidStateError`; None if it has none."""
