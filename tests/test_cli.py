@@ -1,5 +1,6 @@
 """The ``hybridgait`` command line, end to end in subprocesses."""
 import json
+import math
 import os
 import subprocess
 import sys
@@ -30,6 +31,11 @@ def test_cycle_json_has_names_units_and_multipliers():
     ref = hg.find_limit_cycle(hg.CompassGait(gamma=0.05))
     assert c["step_time"] == pytest.approx(ref.step_time, rel=1e-9)
     assert max(m["abs"] for m in c["multipliers"]) == pytest.approx(ref.spectral_radius, rel=1e-7)
+    # One period's energy budget: the slope pays for the impact.
+    e = doc["energy"]
+    assert e["unit"] == "J" and e["footfalls"] == 1
+    assert e["cost_of_transport"] == pytest.approx(math.sin(0.05), rel=1e-8)
+    assert e["impact_loss"] == pytest.approx(e["gravity_work"], rel=1e-8)
 
 
 def test_simulate_animates_plots_and_saves(tmp_path):
@@ -48,6 +54,9 @@ def test_simulate_animates_plots_and_saves(tmp_path):
     # Two one-step pieces joined: impact times strictly increase, steps numbered 0, 1.
     assert [i.step for i in traj.heel_strikes] == [0, 1]
     assert np.all(np.diff(traj.t) >= 0)
+    # The joined walk's energy budget is the saved trajectory's.
+    budget = hg.analysis.energy_budget(traj)
+    assert repr(budget) in out
 
 
 def test_continue_and_sweep(tmp_path):

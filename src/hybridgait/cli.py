@@ -162,6 +162,14 @@ def _cycle_json(cycle):
             "residual": _num(cycle.residual)}
 
 
+def _budget_json(b):
+    """The energy budget (hybridgait.analysis.energy_budget) of a walk, for --json."""
+    keys = ("distance", "kinetic_change", "gravity_work", "impact_loss", "actuator_work",
+            "actuator_positive_work", "actuator_negative_work", "external_work", "residual",
+            "weight", "cost_of_transport")
+    return {"unit": b.energy_unit, "footfalls": b.footfalls, **{k: _num(getattr(b, k)) for k in keys}}
+
+
 def _emit(args, payload, text):
     if args.json:
         print(json.dumps(payload, indent=1, allow_nan=False))
@@ -253,8 +261,16 @@ def cmd_cycle(args, extra):
 
         save_cycle_figure(cycle, args.plot)
     payload = {"model": _model_json(args.model, model), "cycle": _cycle_json(cycle)}
+    text = repr(cycle)
+    if cycle.success:
+        from .analysis.energetics import energy_budget
+
+        budget = energy_budget(cycle, controller=ctrl, tol=tol, backend=args.backend)
+        payload["energy"] = _budget_json(budget)
+        text += f"\ncost of transport {budget.cost_of_transport:.6g} (impact loss per period " \
+                f"{budget.impact_loss:.6g} {budget.energy_unit})"
     wrote = [args.save] + ([args.plot] if args.plot and cycle.success and ctrl is None else [])
-    _emit(args, payload, repr(cycle) + "".join(f"\nwrote {f}" for f in wrote if f))
+    _emit(args, payload, text + "".join(f"\nwrote {f}" for f in wrote if f))
     return 0 if cycle.success else 1
 
 
@@ -311,14 +327,18 @@ def cmd_simulate(args, extra):
 
         save_trajectory_animation(model, traj, args.animate, fps=args.fps, speed=args.speed)
     strikes = traj.heel_strikes
+    from .analysis.energetics import energy_budget
+
+    budget = energy_budget(traj)
     payload = {"model": _model_json(args.model, model), "status": traj.status,
                "message": traj.message, "steps": traj.steps, "t_end": _num(traj.t[-1]),
                "heel_strikes": [_num(i.t) for i in strikes],
                "step_lengths": [_num(model.step_length(i.state_minus)) for i in traj.footfalls],
                "final_state": dict(zip(traj.state_names, map(_num, traj.x[-1]))),
+               "energy": _budget_json(budget),
                "files": {k: v for k, v in (("save", args.save), ("plot", args.plot),
                                             ("animate", args.animate)) if v}}
-    text = repr(traj) + "".join(f"\nwrote {v}" for v in payload["files"].values())
+    text = repr(traj) + f"\n{budget!r}" + "".join(f"\nwrote {v}" for v in payload["files"].values())
     _emit(args, payload, text)
     return 0 if traj.success else 1
 

@@ -4,6 +4,7 @@ from .accuracy import MapError, step_map_error  # noqa: F401
 from .basin import BASIN_CLASSES, Basin, basin_of_attraction  # noqa: F401
 from .continuation import Bifurcation, Branch, continue_cycles, switch_branch  # noqa: F401
 from .params import set_params  # noqa: F401
+from .energetics import EnergyBudget, energy_budget  # noqa: F401
 from .diagram import BifurcationDiagram, attractor_period, bifurcation_diagram  # noqa: F401
 from .jacobian import StepJacobian, fd_jacobian, section_map_jacobian, step_jacobian  # noqa: F401
 from .limit_cycle import LimitCycle, find_limit_cycle, section_jacobian, section_map  # noqa: F401

@@ -140,10 +140,11 @@ class PointFootWalker(Walker):
         c = self._gen.points(list(map(float, x_minus[:2])), self.p)
         return c[2 * self._gen.POINTS.index("swing_foot")]
 
-    def energy(self, x) -> float:
-        """Total mechanical energy of a state (model units)."""
+    def energy_terms(self, x, phase=None) -> tuple:
+        """``(T, V)`` of a state (model units; ``V = 0`` on the slope through the
+        stance foot).  The one swing phase: ``phase`` is not used."""
         T, V = self._gen.energy(list(map(float, x)), self.p)
-        return T + V
+        return float(T), float(V)
 
     def points(self, x) -> dict:
         """Positions (slope frame, stance foot at the origin) of the named points."""

@@ -161,6 +161,19 @@ class AsymmetricCompassGait(_legs.PointFootWalker):
         T, V = gen.energy(list(map(float, x)), self.p_stance(stance))
         return T + V
 
+    def energy_terms(self, x, phase="stance_1") -> tuple:
+        """``(T, V)`` (J) of a state in phase ``"stance_1"`` or ``"stance_2"`` (None:
+        leg 1 on the ground)."""
+        if phase not in (None,) + PHASES:
+            raise ValueError(f"phase must be one of {PHASES}, got {phase!r}")
+        T, V = gen.energy(list(map(float, x)), self.p_stance(2 if phase == "stance_2" else 1))
+        return float(T), float(V)
+
+    @property
+    def weight(self) -> float:
+        """``(mH + m1 + m2) g``, N."""
+        return (self.mH + self.m1 + self.m2) * self.g
+
     def heel_strike(self, x_minus, stance=1):
         """Heel strike ending the step of leg ``stance``: plastic impact with the
         masses in their pre-impact roles, then relabelling (see

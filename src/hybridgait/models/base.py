@@ -57,6 +57,9 @@ class Walker:
     slope_powered: bool = False
     time_unit = "s"
     length_unit = "m"
+    #: Units of :meth:`energy_terms` and of :attr:`weight` (normalized walkers override).
+    energy_unit = "J"
+    force_unit = "N"
 
     def with_params(self, **changes):
         """A new model with some parameters changed (the model itself is immutable)."""
@@ -119,6 +122,23 @@ class Walker:
     def max_step_time(self) -> float:
         """Time limit of one step before the status becomes ``"no_impact"``."""
         return 20.0
+
+    def energy_terms(self, x, phase=None) -> tuple:
+        """``(T, V)``: kinetic and potential energy of a full-layout state in phase
+        ``phase`` (:attr:`energy_unit`), the potential zero at the stance foot's height.
+        Used by :func:`~hybridgait.analysis.energy_budget`."""
+        raise NotImplementedError(f"{type(self).__name__} does not define energy_terms")
+
+    def energy(self, x) -> float:
+        """Total mechanical energy ``T + V`` of a state (:attr:`energy_unit`)."""
+        T, V = self.energy_terms(x)
+        return T + V
+
+    @property
+    def weight(self) -> float:
+        """Weight of the whole walker, ``M g`` (:attr:`force_unit`): the potential energy
+        changes by ``weight * dh`` when the walker rises by ``dh``."""
+        raise NotImplementedError(f"{type(self).__name__} does not define its weight")
 
     def _build_hybrid(self):  # pragma: no cover - abstract
         raise NotImplementedError

@@ -169,10 +169,16 @@ class Biped7(Walker):
         """``ddq = B^{-1} (u - C dq - G)`` (eq. 3) for generalized forces ``u``, rad/s^2."""
         return np.array(gen.forward_dynamics(list(map(float, x)), list(map(float, u)), self.p))
 
-    def energy(self, x) -> float:
-        """Kinetic plus potential energy, J (V = 0 with every link at ankle height)."""
-        T, V = gen.energy(list(map(float, x)), self.p)
-        return T + V
+    def energy_terms(self, x, phase=None) -> tuple:
+        """``(T, V)``, J, of a 12-state (``V = 0`` with every link at ankle height; the
+        law's states, if any, after the twelve are ignored)."""
+        T, V = gen.energy(list(map(float, x[:12])), self.p)
+        return float(T), float(V)
+
+    @property
+    def weight(self) -> float:
+        """``total_mass * g``, N."""
+        return self.total_mass * self.g
 
     def points(self, x) -> dict:
         """Positions (m, support ankle at the origin) of the named points."""
@@ -294,6 +300,19 @@ class Biped7(Walker):
         return np.array([ry, self.l0 * ry - t1, self.l0 * ry + t1, fr[0], fr[1]])
 
     # -- impact (section 2.2) --------------------------------------------------------
+    def joint_power(self, x, tau) -> np.ndarray:
+        """Mechanical power of the joint torques, W: ``tau . (A' dq)``, each torque on the
+        relative rate of the links it joins (:data:`ACTUATION`).  ``x`` (..., >= 12)
+        states and ``tau`` (..., 6) torques, N m; returns shape ``x.shape[:-1]``."""
+        x, tau = np.asarray(x, float), np.asarray(tau, float)
+        return np.einsum("...i,...i->...", tau, (x[..., 6:12] @ ACTUATION))
+
+    def external_power(self, x, forces) -> float:
+        """Power of the external forces ``forces`` (:class:`~hybridgait.hybrid.forces.ExternalForce`),
+        W, at the 12-state ``x``: ``sum F . v_P`` over their points."""
+        q, dq = np.asarray(x[:6], float), np.asarray(x[6:12], float)
+        return float(sum(np.dot(f.force, self.point_jacobian(f.point, q) @ dq) for f in forces))
+
     def impact_matrix(self, q) -> np.ndarray:
         """``Pi(q)`` of eq. (8), (9, 9): ``[[B, -J5', -Jth'], [J5, 0, 0], [Jth, 0, 0]]``."""
         B = self.mass_matrix(q)
@@ -783,7 +802,10 @@ class Biped7(Walker):
             with np.errstate(divide="ignore", invalid="ignore"):
                 cop = tau[:, 0] / R[:, 1]
             margins = np.array([self.contact_margins(a, r) for a, r in zip(tau[:, 0], R)]).reshape(n, 5)
-            out = {"torques": tau, "grf": R, "cop": cop, "contact_ok": np.all(margins >= 0, axis=1)}
+            out = {"torques": tau, "grf": R, "cop": cop, "contact_ok": np.all(margins >= 0, axis=1),
+                   "power": self.joint_power(x, tau),
+                   "external_power": np.array([self.external_power(x[k], active_of[phase_list[phase_index[k]]])
+                                               for k in range(n)])}
             if controller is not None and hasattr(controller, "output_signals"):
                 out.update(controller.output_signals(x))
             return out

@@ -73,6 +73,11 @@ class CompassGait(_legs.PointFootWalker):
         return self.b / self.a
 
     @property
+    def weight(self) -> float:
+        """``(mH + 2 m) g``, N."""
+        return (self.mH + 2.0 * self.m) * self.g
+
+    @property
     def leg_length(self) -> float:
         return self.a + self.b
 

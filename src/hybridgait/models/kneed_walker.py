@@ -193,6 +193,8 @@ class KneedWalker(Walker):
     slope_powered = True
     time_unit = "sqrt(a1/g)"
     length_unit = "a1"
+    energy_unit = "m1 g a1"
+    force_unit = "m1 g"
 
     def __post_init__(self):
         check_nonnegative("mu", self.mu)
@@ -358,11 +360,22 @@ class KneedWalker(Walker):
         return getattr(gen, f"{self.stance_leg}_{name}")
 
     # -- physics ------------------------------------------------------------------------
-    def energy(self, x) -> float:
-        """Total mechanical energy (units ``m1 g a1``) of a full-layout state; zero
-        potential on the slope surface through the stance foot."""
+    def energy_terms(self, x, phase=None) -> tuple:
+        """``(T, V)`` (units ``m1 g a1``) of a full-layout state, ``V = 0`` on the slope
+        surface through the stance foot.  The same in both phases: a locked state is an
+        unlocked one with ``th3 = th2``."""
         T, V = self._f("unlocked_energy")(list(map(float, x)), self.p)
-        return T + V
+        return float(T), float(V)
+
+    @property
+    def weight(self) -> float:
+        """``mu + 2`` (units ``m1 g``): the hip mass and two legs of mass ``m1 = m2 + m3``."""
+        return self.mu + 2.0
+
+    @property
+    def energy_scale(self) -> float:
+        """Joules per normalized energy unit, ``m1 g a1``."""
+        return self.m1 * self.g * self.a1
 
     def points(self, x) -> dict:
         """Positions (units a1, slope frame, stance foot at the origin) of the named points."""

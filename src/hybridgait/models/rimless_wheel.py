@@ -73,9 +73,15 @@ class RimlessWheel(Walker):
     def max_step_time(self) -> float:
         return 50.0 * math.sqrt(self.l / self.g)
 
-    def energy(self, x) -> float:
+    def energy_terms(self, x, phase=None) -> tuple:
+        """``(T, V)``, J (``V = 0`` on the slope through the stance foot)."""
         T, V = gen.energy(list(map(float, x)), self.p)
-        return T + V
+        return float(T), float(V)
+
+    @property
+    def weight(self) -> float:
+        """``m g``, N."""
+        return self.m * self.g
 
     def points(self, x) -> dict:
         c = gen.points(list(map(float, x[:1])), self.p)

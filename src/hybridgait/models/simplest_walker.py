@@ -38,6 +38,11 @@ class SimplestWalker(_legs.PointFootWalker):
     length_fields = ()
     time_unit = "sqrt(l/g)"
     length_unit = "l"
+    energy_unit = "M g l"
+    force_unit = "M g"
+
+    #: The hip mass in units of ``M g`` (the feet are massless in the limit).
+    weight = 1.0
 
     def __post_init__(self):
         check_slope("gamma", self.gamma)

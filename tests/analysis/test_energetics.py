@@ -1,0 +1,152 @@
+"""Energy budgets of passive walks (hybridgait.analysis.energetics).
+
+Invariants, not fitted numbers: on a passive walker's period-one gait the slope pays
+exactly for the impacts, ``impact_loss = weight * distance * sin(gamma)`` (the
+work-energy theorem over one period: the walker's configuration and speed repeat one
+step length further down the slope), so the cost of transport is ``sin(gamma)``
+(McGeer 1990; Garcia et al. 1998 state it for the simplest walker).  ``weight`` comes
+from the model's parameters, the losses from the generated kinetic energy, the
+distance from the generated foot positions: three independent pieces the identity
+ties together.  Off the gait the balance ``dT = W_gravity - loss`` still closes.
+"""
+import math
+
+import numpy as np
+import pytest
+
+import hybridgait as hg
+from hybridgait.analysis import EnergyBudget, energy_budget
+
+PASSIVE = {
+    "compass": lambda: hg.CompassGait(),
+    "simplest": lambda: hg.SimplestWalker(),
+    "kneed_segmented": lambda: hg.KneedWalker(),
+    "kneed_lumped": lambda: hg.KneedWalker(stance_leg="lumped"),
+    "rimless": lambda: hg.RimlessWheel(),
+    "asymmetric": lambda: hg.AsymmetricCompassGait(m2=6.0, a2=0.45),
+}
+
+
+@pytest.fixture(scope="module", params=sorted(PASSIVE))
+def gait(request):
+    model = PASSIVE[request.param]()
+    cycle = hg.find_limit_cycle(model)
+    assert cycle.success, cycle.message
+    return request.param, model, cycle
+
+
+def test_slope_pays_for_the_impacts_on_a_gait(gait):
+    name, model, cycle = gait
+    traj = hg.simulate(model, cycle.state, steps=2 * cycle.period)
+    b = energy_budget(traj)
+    per_map = 2 if name == "asymmetric" else 1  # its step map is a stride
+    assert b.footfalls == 2 * cycle.period * per_map
+    assert b.distance == pytest.approx(2 * cycle.period * cycle.step_length, rel=1e-9)  # per map
+    assert b.impact_loss == pytest.approx(b.weight * b.distance * math.sin(model.gamma), rel=1e-8)
+    assert b.gravity_work == pytest.approx(b.impact_loss, rel=1e-8)
+    assert b.cost_of_transport == pytest.approx(math.sin(model.gamma), rel=1e-8)
+    assert abs(b.kinetic_change) < 1e-8 * b.impact_loss
+    assert b.relative_residual < 1e-8
+    assert np.all(b.impact_losses > 0) and len(b.impact_losses) == b.impacts
+    assert b.actuator_work == b.actuator_positive_work == b.actuator_negative_work == b.external_work == 0.0
+    assert b.weight == model.weight and b.energy_unit == model.energy_unit
+    assert b.duration == pytest.approx(2 * cycle.period * cycle.step_time, rel=1e-9)
+    if name.startswith("kneed"):
+        assert b.impact_kinds.count("knee_strike") == b.footfalls
+        assert b.impacts == 2 * b.footfalls
+
+
+def test_budget_of_a_cycle_is_one_period(gait):
+    name, model, cycle = gait
+    b = energy_budget(cycle)
+    assert isinstance(b, EnergyBudget)
+    assert b.distance == pytest.approx(cycle.period * cycle.step_length, rel=1e-9)  # a stride for "asymmetric"
+    assert b.cost_of_transport == pytest.approx(math.sin(model.gamma), rel=1e-8)
+
+
+def test_off_the_gait_the_balance_still_closes(compass, compass_cycle):
+    x0 = compass_cycle.state + np.array([0.0, 0.0, 0.05, -0.1])
+    traj = hg.simulate(compass, x0, steps=3)
+    assert traj.success
+    b = energy_budget(traj)
+    assert abs(b.kinetic_change) > 1e-3 * b.impact_loss  # a transient: the identity is not trivial
+    assert b.kinetic_change == pytest.approx(b.gravity_work - b.impact_loss, rel=1e-8, abs=1e-9)
+    # The losses are the impacts' own kinetic-energy drops.
+    T = lambda x: compass.energy_terms(x)[0]  # noqa: E731
+    drops = [T(i.state_minus) - T(i.state_plus) for i in traj.impacts]
+    np.testing.assert_allclose(b.impact_losses, drops, rtol=1e-14)
+
+
+def test_a_fall_has_a_budget_up_to_the_fall(compass):
+    traj = hg.simulate(compass, [0.3, -0.3, -2.5, 0.0], steps=3)
+    assert traj.status == "fell"
+    b = energy_budget(traj)
+    assert b.status == "fell"
+    assert b.relative_residual < 1e-8
+    if b.footfalls == 0:
+        assert math.isnan(b.cost_of_transport)
+
+
+def test_record_false_gives_the_same_budget(compass, compass_cycle):
+    full = energy_budget(hg.simulate(compass, compass_cycle.state, steps=2))
+    bare = energy_budget(hg.simulate(compass, compass_cycle.state, steps=2, record=False))
+    assert bare.impact_loss == pytest.approx(full.impact_loss, rel=1e-12)
+    assert bare.gravity_work == pytest.approx(full.gravity_work, rel=1e-12)
+    assert bare.distance == pytest.approx(full.distance, rel=1e-12)
+
+
+def test_fast_backend_gives_the_same_budget(compass, compass_cycle):
+    pytest.importorskip("numba")
+    ref = energy_budget(hg.simulate(compass, compass_cycle.state, steps=2))
+    fast = energy_budget(hg.simulate(compass, compass_cycle.state, steps=2, backend="fast"))
+    assert fast.impact_loss == pytest.approx(ref.impact_loss, rel=1e-8)
+    assert fast.cost_of_transport == pytest.approx(ref.cost_of_transport, rel=1e-8)
+
+
+def test_kneed_walker_in_si_units():
+    w = hg.KneedWalker()
+    cycle = hg.find_limit_cycle(w)
+    traj = hg.simulate(w, cycle.state, steps=2)
+    b = energy_budget(traj)
+    si = energy_budget(w.physical_trajectory(traj))
+    assert b.energy_unit == "m1 g a1" and si.energy_unit == "J"
+    assert w.energy_scale == pytest.approx(w.m1 * w.g * w.a1)
+    assert si.impact_loss == pytest.approx(b.impact_loss * w.energy_scale, rel=1e-12)
+    assert si.gravity_work == pytest.approx(b.gravity_work * w.energy_scale, rel=1e-12)
+    assert si.distance == pytest.approx(b.distance * w.length_scale, rel=1e-12)
+    assert si.weight == pytest.approx((w.m1 * (w.mu + 2.0)) * w.g, rel=1e-12)
+    assert si.duration == pytest.approx(b.duration * w.time_scale, rel=1e-12)
+    assert si.cost_of_transport == pytest.approx(b.cost_of_transport, rel=1e-12)
+
+
+def test_weights_from_the_parameters():
+    assert hg.CompassGait(mH=7.0, m=2.0, g=9.0).weight == pytest.approx(99.0)
+    assert hg.AsymmetricCompassGait(mH=7.0, m1=2.0, m2=3.0, g=10.0).weight == pytest.approx(120.0)
+    assert hg.RimlessWheel(m=3.0, g=10.0).weight == pytest.approx(30.0)
+    assert hg.KneedWalker(mu=1.5).weight == pytest.approx(3.5)
+    assert hg.SimplestWalker().weight == 1.0
+    assert hg.Biped7().weight == pytest.approx(62.0 * 9.81)
+
+
+def test_bad_input(compass, compass_cycle):
+    with pytest.raises(ValueError, match="Trajectory"):
+        energy_budget(compass_cycle.state)
+    traj = hg.simulate(compass, compass_cycle.state, steps=1)
+    with pytest.raises(ValueError, match="LimitCycle only"):
+        energy_budget(traj, backend="fast")
+    import dataclasses
+    with pytest.raises(ValueError, match="no model"):
+        energy_budget(dataclasses.replace(traj, model=None))
+    failed = dataclasses.replace(compass_cycle, success=False, message="did not converge")
+    with pytest.raises(ValueError, match="not found"):
+        energy_budget(failed)
+    with pytest.raises(ValueError, match="cannot be converted"):
+        energy_budget(dataclasses.replace(traj, time_unit="min"))
+
+
+def test_docstring_example():
+    import doctest
+
+    from hybridgait.analysis import energetics
+
+    assert doctest.testmod(energetics).failed == 0
