@@ -68,11 +68,12 @@ def test_continue_and_sweep(tmp_path):
     assert doc["status"] == "reached_stop" and doc["points"][-1]["value"] == pytest.approx(0.0105)
     assert (tmp_path / "d.png").exists() and hg.load(tmp_path / "b.json").param == "gamma"
     rc, out, err = run("sweep", "simplest", "--grid", "gamma=0.008:0.010:3", "--json",
-                       "--out", tmp_path / "t.csv", "--no-progress")
+                       "--out", tmp_path / "t.csv", "--no-progress", "--energetics")
     assert rc == 0, err
     rows = json.loads(out)["rows"]
     assert [r["gamma"] for r in rows] == pytest.approx([0.008, 0.009, 0.010])
     assert all(r["exists"] and r["stable"] for r in rows)
+    assert [r["cost_of_transport"] for r in rows] == pytest.approx(np.sin([0.008, 0.009, 0.010]), rel=1e-8)
     assert (tmp_path / "t.csv").read_text().startswith("gamma,")
 
 

@@ -462,7 +462,8 @@ def cmd_sweep(args, extra):
     try:
         table = sweep(model, grids, period=args.period, tol=_tolerances(args), executor=executor,
                       max_workers=args.workers, progress=not args.no_progress, backend=args.backend,
-                      controller=_controller(model), results_file=args.results_file)
+                      controller=_controller(model), results_file=args.results_file,
+                      energetics=args.energetics)
     except (ValueError, FileNotFoundError) as exc:
         raise CliError(str(exc)) from None
     finally:
@@ -652,6 +653,8 @@ def _parser():
     sp.add_argument("--plot", help="stability map (2-D) or step time (1-D) figure")
     sp.add_argument("--results-file", dest="results_file",
                     help="JSON-lines file of finished grid lines: a rerun resumes from it")
+    sp.add_argument("--energetics", action="store_true",
+                    help="add each gait's cost of transport, impact loss and joint work")
     sp.add_argument("--no-progress", action="store_true", dest="no_progress")
     sp.set_defaults(func=cmd_sweep)
 

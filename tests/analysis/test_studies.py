@@ -222,3 +222,29 @@ def test_sweep_rows_for_points_the_model_refuses_and_valid_2d_combinations():
     df = sweep(w, {"a1": [0.3, 0.4], "l": [0.45, 1.0]}, continuation=False, executor=ex, progress=False)
     assert len(df) == 4 and df["exists"].sum() >= 3
     ex.shutdown()
+
+
+def test_sweep_with_energetics(compass, table, tmp_path):
+    """energetics=True adds one period's energy budget per point: on these passive gaits
+    the cost of transport is sin(gamma) (the slope pays for the impact), NaN where no
+    gait exists; the other columns are the plain sweep's.  A results file of the plain
+    sweep is refused (its rows lack the columns)."""
+    from hybridgait.analysis.sweep import ENERGY_COLUMNS
+
+    f = tmp_path / "energy.jsonl"
+    with ThreadPoolExecutor(1) as ex:
+        t = sweep(compass, GRID, executor=ex, progress=False, energetics=True, results_file=f)
+    assert set(ENERGY_COLUMNS) <= set(t.columns)
+    pd.testing.assert_frame_equal(t.drop(columns=list(ENERGY_COLUMNS)), table)
+    ok = t[t.exists]
+    np.testing.assert_allclose(ok.cost_of_transport, np.sin(ok.gamma), rtol=1e-8)
+    np.testing.assert_allclose(ok.impact_loss, ok.step_length * np.sin(ok.gamma) * (ok.mH + 2 * compass.m)
+                               * compass.g, rtol=1e-8)
+    assert (ok.actuator_work == 0).all() and t[~t.exists].cost_of_transport.isna().all()
+    plain = tmp_path / "plain.jsonl"
+    with ThreadPoolExecutor(1) as ex:
+        sweep(compass, GRID, executor=ex, progress=False, results_file=plain)
+        with pytest.raises(ValueError, match="energetics=False"):
+            sweep(compass, GRID, executor=ex, progress=False, results_file=plain, energetics=True)
+        with pytest.raises(ValueError, match="energetics must be True or False"):
+            sweep(compass, GRID, executor=ex, progress=False, energetics="yes")

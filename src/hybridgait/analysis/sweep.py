@@ -34,6 +34,7 @@ import numpy as np
 from ..hybrid.model import DomainError, InvalidStateError
 from ..hybrid.tolerances import resolve_tol
 from .params import check_changeable, check_param, closed_loop_param, system_at
+from .energetics import energy_budget
 from .limit_cycle import find_limit_cycle
 from .step_map import step_map
 
@@ -86,8 +87,25 @@ def _row(model, names, values, cycle, names_state, d):
     return row
 
 
+#: The columns ``sweep(..., energetics=True)`` adds (:class:`~hybridgait.analysis.EnergyBudget`
+#: fields over one period of the gait).
+ENERGY_COLUMNS = ("cost_of_transport", "impact_loss", "actuator_work", "actuator_positive_work")
+
+
+def _energy_columns(model, cycle, controller, tol, backend):
+    """The :data:`ENERGY_COLUMNS` of one grid point (NaN without a gait)."""
+    out = dict.fromkeys(ENERGY_COLUMNS, float("nan"))
+    if cycle is not None and cycle.success:
+        try:
+            b = energy_budget(cycle, controller=controller, tol=tol, backend=backend)
+        except ValueError:  # one period from the converged state does not complete
+            return out
+        out.update({k: float(getattr(b, k)) for k in ENERGY_COLUMNS})
+    return out
+
+
 def _run_line(model, names, points, seed, period, tol, setter=None, backend="scipy", controller=None,
-              kinds=None):
+              kinds=None, energetics=False):
     """Rows of one line: ``points`` a list of parameter tuples, walked in order."""
     rows, guess = [], seed
     names_state = tuple(model.state_names)
@@ -110,14 +128,17 @@ def _run_line(model, names, points, seed, period, tol, setter=None, backend="sci
             else:
                 g = closed_loop_guess(m, ctrl, tol=tol, backend=backend)
         except ValueError as exc:
-            rows.append(_row(model, names, vals, None, names_state, d) | {"message": f"invalid: {exc}"})
+            rows.append(_row(model, names, vals, None, names_state, d) | {"message": f"invalid: {exc}"}
+                        | (dict.fromkeys(ENERGY_COLUMNS, float("nan")) if energetics else {}))
             continue
         try:
             c = find_limit_cycle(m, g, period=period, tol=tol, backend=backend, controller=ctrl)
         except (InvalidStateError, DomainError) as exc:  # a guess outside the state domain
-            rows.append(_row(model, names, vals, None, names_state, d) | {"message": f"invalid: {exc}"})
+            rows.append(_row(model, names, vals, None, names_state, d) | {"message": f"invalid: {exc}"}
+                        | (dict.fromkeys(ENERGY_COLUMNS, float("nan")) if energetics else {}))
             continue
-        rows.append(_row(m, names, vals, c, names_state, d))
+        rows.append(_row(m, names, vals, c, names_state, d)
+                    | (_energy_columns(m, c, ctrl, tol, backend) if energetics else {}))
         if c.success:
             guess, last = c.state, c.state
         else:
@@ -154,13 +175,17 @@ def _read_results(path):
     return done
 
 
-def _check_record(path, key, rows, names, points):
+def _check_record(path, key, rows, names, points, energetics=False):
     """A stored line must hold exactly this task's grid points: lines are keyed by their
-    place in the grid, and a file written by another sweep would mix two studies."""
+    place in the grid, and a file written by another sweep would mix two studies (also
+    one with and one without the energy columns)."""
     stored = [tuple(r[n] for n in names) if all(n in r for n in names) else None for r in rows]
     if stored != [tuple(float(v) for v in p) for p in points]:
         raise ValueError(f"results_file {str(path)!r} holds line {key!r} of another sweep "
                          f"(parameters {names} at other values); use a new file for this grid")
+    if any(all(c in r for c in ENERGY_COLUMNS) != bool(energetics) for r in rows):
+        raise ValueError(f"results_file {str(path)!r} was written with energetics={not energetics}; "
+                         f"this sweep has energetics={bool(energetics)}: use a new file")
 
 
 def _check_grid_values(model, controller, names, kinds, grids, setter):
@@ -196,7 +221,8 @@ def _split(values, v0):
 
 
 def sweep(model, params, *, start=None, period=1, continuation=True, executor=None, max_workers=None,
-          results_file=None, progress=True, tol=None, setter=None, backend="scipy", controller=None):
+          results_file=None, progress=True, tol=None, setter=None, backend="scipy", controller=None,
+          energetics=False):
     """Existence, stability and gait measures of periodic gaits over a parameter grid.
 
     Parameters
@@ -238,6 +264,12 @@ def sweep(model, params, *, start=None, period=1, continuation=True, executor=No
         docstring; ``start`` a cycle of the closed loop (default: Newton from
         :func:`closed_loop_guess`).  The controller is sent to the workers (it pickles
         with the library's laws; a law that is a local function needs a thread pool).
+    energetics : bool
+        Also the energy budget of each gait over one period
+        (:func:`~hybridgait.analysis.energy_budget`, one more simulation per grid
+        point): the columns :data:`ENERGY_COLUMNS`, ``cost_of_transport``,
+        ``impact_loss``, ``actuator_work`` and ``actuator_positive_work`` (model energy
+        units; NaN without a gait).
 
     Returns
     -------
@@ -285,6 +317,8 @@ def sweep(model, params, *, start=None, period=1, continuation=True, executor=No
         raise ValueError(f"max_workers must be an integer >= 1 or None, got {max_workers!r}")
     if not (isinstance(period, (int, np.integer)) and not isinstance(period, bool) and period >= 1):
         raise ValueError(f"period must be an integer >= 1, got {period!r}")
+    if not isinstance(energetics, (bool, np.bool_)):
+        raise ValueError(f"energetics must be True or False, got {energetics!r}")
     path = Path(results_file) if results_file is not None else None
     if path is not None and not path.parent.is_dir():
         raise FileNotFoundError(f"results_file {str(path)!r}: its directory does not exist")
@@ -345,7 +379,7 @@ def sweep(model, params, *, start=None, period=1, continuation=True, executor=No
             futures = {}
             for key, (pts, sd) in tasks.items():
                 if key in done:
-                    _check_record(path, key, done[key], names, pts)
+                    _check_record(path, key, done[key], names, pts, energetics)
                     if bar is not None:
                         bar.update(len(done[key]))
                     continue
@@ -353,7 +387,7 @@ def sweep(model, params, *, start=None, period=1, continuation=True, executor=No
                     done[key] = []
                     continue
                 fut = ex.submit(_run_line, fm, names, pts, sd, period, tol, setter, backend,
-                                controller, kinds)
+                                controller, kinds, energetics)
                 futures[fut] = key
                 pending.append(fut)
             for fut in as_completed(futures):
