@@ -178,3 +178,27 @@ def test_period_two_search_on_period_one_gait(simplest_cycle, simplest):
     # Multipliers of the doubled map are the squares of the period-one ones.
     np.testing.assert_allclose(np.sort_complex(c2.multipliers[:2]),
                                np.sort_complex(simplest_cycle.multipliers[:2] ** 2), atol=1e-5)
+
+
+def test_section_map_results_are_named_and_unpack(compass, compass_cycle):
+    from hybridgait.analysis import (SectionMapJacobian, SectionMapResult, section_map,
+                                     section_map_jacobian)
+
+    sec = compass.hybrid.section
+    z = sec.reduce(compass_cycle.state)
+    r = section_map(compass, z)
+    assert isinstance(r, SectionMapResult) and r.success and r.message == ""
+    z_next, steps = r  # the tuple form still unpacks
+    np.testing.assert_allclose(z_next, z, atol=1e-9)  # the fixed point
+    assert len(steps) == 1 and steps[0].success
+    j = section_map_jacobian(compass, z)
+    assert isinstance(j, SectionMapJacobian) and j.success
+    z2, J, steps2 = j
+    np.testing.assert_allclose(z2, r.z, atol=1e-9)
+    np.testing.assert_allclose(np.sort(np.abs(np.linalg.eigvals(J))),
+                               np.sort(np.abs(compass_cycle.multipliers)), rtol=1e-6, atol=1e-9)
+    # A failed map: no image, the failing step's status and reason in the message.
+    bad = sec.reduce(np.array([0.4, -0.4, -3.0, 0.0]))
+    f, fj = section_map(compass, bad), section_map_jacobian(compass, bad)
+    assert not f.success and f.z is None and f.message.startswith("fell")
+    assert not fj.success and fj.jacobian is None and fj.message.startswith("fell")

@@ -6,8 +6,10 @@ from .continuation import Bifurcation, Branch, continue_cycles, switch_branch  #
 from .params import set_params  # noqa: F401
 from .energetics import EnergyBudget, energy_budget  # noqa: F401
 from .diagram import BifurcationDiagram, attractor_period, bifurcation_diagram  # noqa: F401
-from .jacobian import StepJacobian, fd_jacobian, section_map_jacobian, step_jacobian  # noqa: F401
-from .limit_cycle import LimitCycle, find_limit_cycle, section_jacobian, section_map  # noqa: F401
+from .jacobian import (SectionMapJacobian, StepJacobian, fd_jacobian, section_map_jacobian,  # noqa: F401
+                       step_jacobian)
+from .limit_cycle import (LimitCycle, SectionMapResult, find_limit_cycle, section_jacobian,  # noqa: F401
+                          section_map)
 from .step_map import StepResult, step_map  # noqa: F401
 from .setters import KneedPhysical  # noqa: F401
 from .sweep import closed_loop_guess, default_executor, sweep  # noqa: F401

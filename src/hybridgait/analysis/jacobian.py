@@ -30,6 +30,7 @@ from __future__ import annotations
 
 import dataclasses
 from dataclasses import dataclass
+from typing import NamedTuple, Optional
 
 import numpy as np
 
@@ -38,7 +39,7 @@ from ..hybrid.simulate import check_start_time, check_state
 from ..hybrid.model import DomainError, InvalidStateError
 from ..hybrid.tolerances import resolve_tol
 
-__all__ = ["StepJacobian", "step_jacobian", "section_map_jacobian", "fd_jacobian"]
+__all__ = ["StepJacobian", "SectionMapJacobian", "step_jacobian", "section_map_jacobian", "fd_jacobian"]
 
 _FD = np.finfo(float).eps ** (1.0 / 3.0)
 
@@ -233,11 +234,41 @@ def step_jacobian(model, x, *, seed=None, tol=None, method="DOP853", controller=
         t, xp, name, ph = te, x_plus, tr.target, target
 
 
-def section_map_jacobian(model, z, *, period=1, tol=None, method="DOP853", controller=None):
-    """``P^period(z)`` on the section and its exact Jacobian.
+class SectionMapJacobian(NamedTuple):
+    """``P^period(z)`` on the Poincare section and its exact Jacobian
+    (:func:`section_map_jacobian`); unpacks as ``z_next, J, steps = ...``.
 
-    Returns ``(z_next, J, steps)`` with ``steps`` a tuple of :class:`StepJacobian`;
-    ``z_next`` and ``J`` are None if a step fails.
+    Attributes
+    ----------
+    z : ndarray or None
+        The image on the section; None if a step failed.
+    jacobian : ndarray or None
+        ``dP^period/dz`` (d x d); None if a step failed.
+    steps : tuple of StepJacobian
+        The steps taken, the failed one last.
+    """
+
+    z: Optional[np.ndarray]
+    jacobian: Optional[np.ndarray]
+    steps: tuple
+
+    @property
+    def success(self) -> bool:
+        return self.z is not None
+
+    @property
+    def message(self) -> str:
+        """The failed step's status and reason ("" on success)."""
+        if self.success or not self.steps:
+            return ""
+        last = self.steps[-1]
+        return f"{last.status}: {last.message}"
+
+
+def section_map_jacobian(model, z, *, period=1, tol=None, method="DOP853", controller=None) -> SectionMapJacobian:
+    """``P^period(z)`` on the section and its exact Jacobian: a
+    :class:`SectionMapJacobian` ``(z_next, J, steps)`` with ``steps`` a tuple of
+    :class:`StepJacobian`; ``z_next`` and ``J`` are None if a step fails.
     """
     hs = model.hybrid if controller is None else model.hybrid_system(controller=controller)
     sec = hs.section
@@ -249,13 +280,16 @@ def section_map_jacobian(model, z, *, period=1, tol=None, method="DOP853", contr
     for _ in range(period):
         try:
             r = step_jacobian(model, x, seed=L, tol=tol, method=method, controller=controller)
-        except (InvalidStateError, DomainError):  # an iterate outside the model's domain: the map fails
-            return None, None, tuple(steps)
+        except (InvalidStateError, DomainError) as exc:  # an iterate outside the model's domain
+            n = len(x)
+            steps.append(StepJacobian(False, "invalid", str(exc), np.full(n, np.nan),
+                                      np.full((n, z.size), np.nan), np.nan, np.full(z.size, np.nan), np.nan))
+            return SectionMapJacobian(None, None, tuple(steps))
         steps.append(r)
         if not r.success:
-            return None, None, tuple(steps)
+            return SectionMapJacobian(None, None, tuple(steps))
         Jr = fd_jacobian(sec.reduce, r.state)
         Jac = (Jr @ r.jacobian) @ Jac
         x = r.state
         L = fd_jacobian(sec.lift, sec.reduce(x))
-    return sec.reduce(x), Jac, tuple(steps)
+    return SectionMapJacobian(sec.reduce(x), Jac, tuple(steps))

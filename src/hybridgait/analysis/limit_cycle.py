@@ -11,6 +11,7 @@ the impact surface) belongs to the removed direction.  Newton's method solves
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import NamedTuple, Optional
 
 import numpy as np
 
@@ -18,7 +19,7 @@ from ..hybrid.model import DomainError, InvalidStateError
 from ..hybrid.tolerances import resolve_tol
 from .step_map import StepResult, step_map
 
-__all__ = ["LimitCycle", "find_limit_cycle", "section_map", "section_jacobian"]
+__all__ = ["LimitCycle", "SectionMapResult", "find_limit_cycle", "section_map", "section_jacobian"]
 
 #: Newton's damped step: accepted when the residual falls by the factor
 #: ``1 - ARMIJO * lam`` (Armijo's sufficient decrease); halved down to ``MIN_DAMPING``.
@@ -107,9 +108,38 @@ class LimitCycle:
         return plot_cycle(self, axes=axes, **kwargs)
 
 
+class SectionMapResult(NamedTuple):
+    """``P^period(z)`` on the Poincare section (:func:`section_map`); unpacks as
+    ``z_next, steps = section_map(...)``.
+
+    Attributes
+    ----------
+    z : ndarray or None
+        The image on the section (section coordinates); None if a step failed.
+    steps : tuple of StepResult
+        The step maps taken, the failed one last.
+    """
+
+    z: Optional[np.ndarray]
+    steps: tuple
+
+    @property
+    def success(self) -> bool:
+        return self.z is not None
+
+    @property
+    def message(self) -> str:
+        """The failed step's status and reason ("" on success)."""
+        if self.success or not self.steps:
+            return ""
+        last = self.steps[-1]
+        return f"{last.status}: {last.message}"
+
+
 def section_map(model, z, *, period=1, tol=None, method="DOP853", controller=None,
-                backend="scipy"):
-    """``P^period(z)`` on the section; returns ``(z_next, steps)`` or ``(None, steps)``."""
+                backend="scipy") -> SectionMapResult:
+    """``P^period(z)`` on the section: a :class:`SectionMapResult` ``(z_next, steps)``,
+    ``z_next`` None if a step fails."""
     sec = model.hybrid.section if controller is None else model.hybrid_system(controller=controller).section
     x = sec.lift(np.asarray(z, float))
     steps = []
@@ -121,12 +151,12 @@ def section_map(model, z, *, period=1, tol=None, method="DOP853", controller=Non
             # model's validate_state): a failed map.  Any other error propagates.
             n = len(model.state_names)
             steps.append(StepResult(False, "invalid", str(exc), np.full(n, np.nan), np.nan, np.nan, ()))
-            return None, tuple(steps)
+            return SectionMapResult(None, tuple(steps))
         steps.append(r)
         if not r.success:
-            return None, tuple(steps)
+            return SectionMapResult(None, tuple(steps))
         x = r.state
-    return sec.reduce(x), tuple(steps)
+    return SectionMapResult(sec.reduce(x), tuple(steps))
 
 
 def section_jacobian(model, z, *, period=1, tol=None, method="DOP853", controller=None,
