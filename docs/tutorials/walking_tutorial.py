@@ -94,6 +94,21 @@ fig.savefig(OUT / "tutorial_walk.png", dpi=90)
 #
 # In Jupyter, `hybridgait.plotting.inline(hg.plotting.animate(walker, traj))`
 # shows an animation player; `traj.animate("walk.gif")` writes a GIF.
+#
+# Where did the energy go?  `energy_budget` closes the work-energy balance of any
+# walk: kinetic energy lost at the impacts against the work of gravity (and of the
+# joints and pushes, for the actuated biped).  On the gait the slope pays exactly for
+# the impacts, so the cost of transport is `sin(gamma)`; the walk above started a
+# little slower than the gait, and on its way back to it gravity gave more than the
+# impacts took (its kinetic energy rose).
+
+# %%
+from hybridgait.analysis import energy_budget  # noqa: E402
+
+print(energy_budget(cycle))
+budget = energy_budget(traj)
+print(f"walk: loss {budget.impact_loss:.6f}, gravity {budget.gravity_work:.6f}, "
+      f"kinetic change {budget.kinetic_change:.2e}, residual {budget.residual:.1e} (units M g l)")
 
 # %% [markdown]
 # ## 4. Results on disk
