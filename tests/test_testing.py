@@ -71,6 +71,30 @@ def test_plugin_stores_then_checks_then_regenerates(pytester, monkeypatch):
     pytester.runpytest_inprocess("-p", "no:cacheprovider").assert_outcomes(passed=1)
 
 
+def test_regeneration_command_selects_a_slow_test(pytester, monkeypatch):
+    """A golden test marked slow is deselected by a default run: its file's command
+    says ``-m slow`` (and quotes the node id, which has brackets when parametrized)."""
+    monkeypatch.delenv("CI", raising=False)
+    pytester.makeini("[pytest]\nmarkers = slow: long\naddopts = -m 'not slow'\n")
+    pytester.makepyfile(test_user="""
+import pytest
+import hybridgait as hg
+
+@pytest.mark.slow
+@pytest.mark.parametrize("gamma", [0.009])
+def test_gait(golden_cycle, gamma):
+    golden_cycle(hg.find_limit_cycle(hg.SimplestWalker(gamma=gamma)), "slow_gait")
+""")
+    pytester.runpytest_inprocess("-p", "no:cacheprovider", "-m", "slow").assert_outcomes(skipped=1)
+    _, meta = hg.load(pytester.path / "data" / "golden" / "slow_gait.json", with_metadata=True)
+    cmd = meta["provenance"]["regenerate"]
+    assert cmd == "pytest 'test_user.py::test_gait[0.009]' -m slow --hybridgait-regen"
+    # The command, run as written, selects the test and rewrites the file.
+    import shlex
+    args = shlex.split(cmd)[1:]
+    pytester.runpytest_inprocess("-p", "no:cacheprovider", *args).assert_outcomes(skipped=1)
+
+
 def test_missing_golden_file_fails_on_ci(pytester, monkeypatch):
     monkeypatch.setenv("CI", "true")
     pytester.makepyfile(test_user=GOLDEN_TEST.format(gamma=0.009))

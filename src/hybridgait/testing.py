@@ -160,16 +160,28 @@ class GoldenCycles:
     """The ``golden_cycle`` fixture: ``golden_cycle(cycle, name=None, *, tol=None, factor=10)``.
 
     ``name`` defaults to the test's name (with a counter after the first call in
-    one test).  Returns the reference cycle (loaded, or just stored).
+    one test).  Returns the reference cycle (loaded, or just stored).  ``select`` are
+    the pytest options the test needs to be selected (``"-m slow"`` for a test marked
+    ``slow``, which a default run deselects): they go into the file's regeneration
+    command.
     """
 
-    def __init__(self, directory, test_name, nodeid, regen, on_ci):
+    def __init__(self, directory, test_name, nodeid, regen, on_ci, select=""):
         self.directory = Path(directory)
         self.test_name = test_name
         self.nodeid = nodeid
         self.regen = regen
         self.on_ci = on_ci
+        self.select = select
         self._calls = 0
+
+    @property
+    def regenerate(self) -> str:
+        """The shell command that rewrites this test's golden files."""
+        import shlex
+
+        return " ".join(["pytest", shlex.quote(self.nodeid)] + ([self.select] if self.select else [])
+                        + ["--hybridgait-regen"])
 
     def __call__(self, cycle, name=None, *, tol=None, factor=10.0):
         import pytest
@@ -187,7 +199,7 @@ class GoldenCycles:
         if self.regen or not path.exists():
             if not self.regen and self.on_ci:
                 pytest.fail(f"golden file {path} is missing on CI: run "
-                            f"'pytest {self.nodeid} --hybridgait-regen' locally and commit it")
+                            f"{self.regenerate!r} locally and commit it")
             import scipy
 
             t = resolve_tol(tol)
@@ -197,7 +209,7 @@ class GoldenCycles:
                 "numpy_version": np.__version__, "scipy_version": scipy.__version__,
                 "python_version": platform.python_version(),
                 "tolerances": {k: getattr(t, k) for k in ("rtol", "atol", "newton")},
-                "regenerate": f"pytest {self.nodeid} --hybridgait-regen"}})
+                "regenerate": self.regenerate}})
             pytest.skip(f"golden cycle {'re' if self.regen else ''}written to {path}; "
                         "re-run to compare")
         reference = load(path)
@@ -211,4 +223,9 @@ def _golden_cycle(request):
     directory = (Path(str(config.rootpath)) / ini) if ini else Path(str(request.path)).parent / "data" / "golden"
     on_ci = os.environ.get("CI", "").lower() not in ("", "0", "false", "no")
     return GoldenCycles(directory, request.node.name, request.node.nodeid,
-                        config.getoption("--hybridgait-regen"), on_ci)
+                        config.getoption("--hybridgait-regen"), on_ci, select=_selection(request))
+
+
+def _selection(request) -> str:
+    """``"-m slow"`` for a test marked ``slow`` (deselected by the default run)."""
+    return "-m slow" if request.node.get_closest_marker("slow") is not None else ""

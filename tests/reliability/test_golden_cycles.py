@@ -21,12 +21,25 @@ import numpy as np
 import pytest
 
 import hybridgait as hg
-from hybridgait.testing import GoldenCycles, assert_cycle_close
+from hybridgait.testing import GoldenCycles, _selection, assert_cycle_close
 
 DATA = Path(__file__).resolve().parents[1] / "data" / "golden"
 
 KNEED_PAPER = dict(mc=10.0, m2=3.5, m3=1.5, a2=0.15, b2=0.35, a3=0.35, b3=0.25, g=9.81, gamma=0.05)
 HSU_CHEN = dict(mc=0.5, m2=0.5, m3=0.05, a2=0.175, b2=0.325, a3=0.375, b3=0.125, g=9.81, gamma=0.0504)
+
+
+def _biped7_controller(model):
+    from hybridgait.control import TwistingWalkingController
+
+    return TwistingWalkingController(model)
+
+
+def _biped7_nominal():
+    """The closed-loop gait of the section-4 walk (exact model, the paper's gains, offset
+    5 mm), Newton from the walk in from the rest pose (about 3.5 min on this path)."""
+    robot = hg.Biped7()
+    return hg.find_limit_cycle(robot, controller=_biped7_controller(robot))
 
 
 def _simplest_period_two():
@@ -47,7 +60,12 @@ CYCLES = {
     "kneed_walker_hsu_chen": lambda: hg.find_limit_cycle(
         hg.KneedWalker.from_physical(**HSU_CHEN, stance_leg="segmented")),
     "asymmetric_compass_gait_m2_5.2": lambda: hg.find_limit_cycle(hg.AsymmetricCompassGait(m2=5.2)),
+    "biped7_twisting_nominal": _biped7_nominal,
 }
+#: Closed loops: name -> the controller the cycle is computed with (not stored in the file).
+CONTROLLERS = {"biped7_twisting_nominal": _biped7_controller}
+#: Too slow on the reference backend for the default suite (the slow suite runs them).
+SLOW_REFERENCE = {"biped7_twisting_nominal"}
 #: Checked on the reference backend by tests/test_regression.py already.
 ELSEWHERE = {"simplest_walker_gamma_0.009", "simplest_walker_gamma_0.0165_period2",
              "compass_gait_goswami_3deg"}
@@ -57,10 +75,11 @@ ELSEWHERE = {"simplest_walker_gamma_0.009", "simplest_walker_gamma_0.0165_period
 def golden(request):
     on_ci = os.environ.get("CI", "").lower() not in ("", "0", "false", "no")
     return GoldenCycles(DATA, request.node.name, request.node.nodeid,
-                        request.config.getoption("--hybridgait-regen"), on_ci)
+                        request.config.getoption("--hybridgait-regen"), on_ci, select=_selection(request))
 
 
-@pytest.mark.parametrize("name", sorted(set(CYCLES) - ELSEWHERE))
+@pytest.mark.parametrize("name", [pytest.param(n, marks=[pytest.mark.slow] if n in SLOW_REFERENCE else [])
+                                  for n in sorted(set(CYCLES) - ELSEWHERE)])
 def test_reference_backend_reproduces_the_golden_cycle(golden, name):
     cycle = CYCLES[name]()
     assert cycle.success and cycle.stable, cycle.message
@@ -104,8 +123,11 @@ def test_fast_backend_reproduces_the_golden_cycle(name):
     ref = hg.load(DATA / f"{name}.json")
     model = ref.model
     _fast_or_skip(model)
-    cycle = hg.find_limit_cycle(model, ref.state, period=ref.period, backend="fast")
+    ctrl = CONTROLLERS[name](model) if name in CONTROLLERS else None
+    cycle = hg.find_limit_cycle(model, ref.state, period=ref.period, backend="fast", controller=ctrl)
     assert_cycle_close(cycle, ref)
+    if name in SLOW_REFERENCE:  # the reference solve is the slow test above
+        return
     # Same accepted steps as the reference backend: agreement far inside the tolerance.
     scipy_cycle = hg.find_limit_cycle(model, ref.state, period=ref.period)
     np.testing.assert_allclose(cycle.state, scipy_cycle.state, rtol=0, atol=10 * hg.Tolerances().newton)
