@@ -10,7 +10,7 @@
    unit weight and distance (the specific mechanical cost of transport ``c_mt`` of
    Collins et al. 2005), and the net work, which on a gait equals the impact's loss.
 
-Run: ``python examples/cost_of_transport.py`` (about a minute with numba installed;
+Run: ``python examples/cost_of_transport.py`` (about 20 s with numba installed;
 the biped's cycles run on the compiled closed loop when it is available, ``--scipy``
 forces the reference path); writes ``examples/output/cost_of_transport.png`` and
 ``.json``.

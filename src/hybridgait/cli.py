@@ -265,10 +265,15 @@ def cmd_cycle(args, extra):
     if cycle.success:
         from .analysis.energetics import energy_budget
 
-        budget = energy_budget(cycle, controller=ctrl, tol=tol, backend=args.backend)
-        payload["energy"] = _budget_json(budget)
-        text += f"\ncost of transport {budget.cost_of_transport:.6g} (impact loss per period " \
-                f"{budget.impact_loss:.6g} {budget.energy_unit})"
+        try:
+            budget = energy_budget(cycle, controller=ctrl, tol=tol, backend=args.backend)
+        except ValueError as exc:  # one period from the cycle's state did not complete
+            payload["energy"] = {"error": str(exc)}
+            text += f"\nno energy budget: {exc}"
+        else:
+            payload["energy"] = _budget_json(budget)
+            text += f"\ncost of transport {budget.cost_of_transport:.6g} (impact loss per period " \
+                    f"{budget.impact_loss:.6g} {budget.energy_unit})"
     wrote = [args.save] + ([args.plot] if args.plot and cycle.success and ctrl is None else [])
     _emit(args, payload, text + "".join(f"\nwrote {f}" for f in wrote if f))
     return 0 if cycle.success else 1

@@ -150,3 +150,54 @@ def test_docstring_example():
     from hybridgait.analysis import energetics
 
     assert doctest.testmod(energetics).failed == 0
+
+
+@pytest.mark.parametrize("n", range(1, 8))
+def test_simpson_on_uneven_samples(n):
+    """Exact for quadratics with two or more intervals (linear with one), and the same
+    numbers as scipy's rule where scipy has the end correction (1.11 on)."""
+    import scipy
+    from scipy.integrate import simpson as scipy_simpson
+
+    from hybridgait.analysis.energetics import simpson
+
+    rng = np.random.default_rng(n)
+    x = np.cumsum(np.r_[0.3, rng.uniform(0.05, 1.0, n)])
+    a, b, c = 0.7, -1.3, 2.1
+    if n == 1:
+        exact = a * (x[1] - x[0]) + b * (x[1] ** 2 - x[0] ** 2) / 2
+        assert simpson(a + b * x, x) == pytest.approx(exact, rel=1e-14)
+    else:
+        F = lambda s: a * s + b * s ** 2 / 2 + c * s ** 3 / 3  # noqa: E731
+        assert simpson(a + b * x + c * x ** 2, x) == pytest.approx(F(x[-1]) - F(x[0]), rel=1e-13)
+    y = np.sin(3 * x)
+    if tuple(int(v) for v in scipy.__version__.split(".")[:2]) >= (1, 11):
+        assert simpson(y, x) == pytest.approx(float(scipy_simpson(y, x=x)), rel=1e-12, abs=1e-14)
+    assert simpson(y[:1], x[:1]) == 0.0
+
+
+def test_budgets_compare_by_value(compass_cycle):
+    assert energy_budget(compass_cycle) == energy_budget(compass_cycle)
+
+
+def test_a_model_without_the_hooks_is_refused(compass, compass_cycle):
+    import dataclasses
+
+    from hybridgait.analysis import sweep
+    from hybridgait.models.base import Walker
+
+    @dataclasses.dataclass(frozen=True)
+    class NoEnergy(hg.CompassGait):
+        energy_terms = Walker.energy_terms
+
+    @dataclasses.dataclass(frozen=True)
+    class NoWeight(hg.CompassGait):
+        weight = Walker.weight
+
+    for cls, hook in ((NoEnergy, "energy_terms"), (NoWeight, "weight")):
+        m = cls()
+        traj = hg.simulate(m, compass_cycle.state, steps=1)
+        with pytest.raises(ValueError, match=f"does not define {hook}"):
+            energy_budget(traj)
+        with pytest.raises(ValueError, match=f"does not define {hook}"):
+            sweep(m, {"gamma": [0.05]}, energetics=True, progress=False)

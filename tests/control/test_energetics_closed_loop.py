@@ -44,11 +44,14 @@ def test_on_a_gait_the_torques_pay_for_the_impact(biped):
     cycle = hg.find_limit_cycle(biped, controller=ctrl, backend="fast")
     assert cycle.success, cycle.message
     b = energy_budget(cycle, controller=ctrl, backend="fast")
-    assert b.footfalls == 1
+    assert b.footfalls == 1 and b.impacts == 1
     assert abs(b.gravity_work) < 1e-6 * b.impact_loss
     assert b.actuator_work == pytest.approx(b.impact_loss, rel=1e-4)
     assert b.cost_of_transport == pytest.approx(b.actuator_positive_work / (b.weight * ctrl.outputs.step_length),
                                                 rel=1e-6)
+    # Without its controller the plant cannot walk the cycle: the error says so.
+    with pytest.raises(ValueError, match="needs its controller="):
+        energy_budget(cycle)
 
 
 def test_push_work_is_force_times_displacement(biped, nominal_walk):
@@ -62,6 +65,8 @@ def test_push_work_is_force_times_displacement(biped, nominal_walk):
     b = energy_budget(traj)
     edges = [i for i in traj.impacts if i.kind == "force_window"]
     assert len(edges) == 2
+    # The window's edges are transitions of the trajectory, not impacts of the budget.
+    assert b.impacts == 1 and b.impact_kinds == ("heel_strike",)
     x0, x1 = (biped.point("torso_com", i.state_minus[:6])[0] for i in edges)
     assert b.external_work == pytest.approx(30.0 * (x1 - x0), rel=1e-6)
     assert b.external_work > 0

@@ -13,14 +13,15 @@ Bookkeeping (model energy units, :attr:`~hybridgait.models.base.Walker.energy_un
     ``T_end - T_start = gravity_work + actuator_work + external_work - impact_loss``
 
     with ``gravity_work = -(V + weight h)_end + (V + weight h)_start``,
-    ``impact_loss = sum (T- - T+)`` over the impacts (heel and knee strikes), and the
+    ``impact_loss = sum (T- - T+)`` over the impacts (heel and knee strikes; the
+    identity transitions at the edges of a push's window are not impacts), and the
     two works the time integrals of the powers the model records as the signals
     ``"power"`` and ``"external_power"`` (the 7-link biped; zero for the passive
     walkers).  :attr:`EnergyBudget.residual` is what is left of that identity:
-    integration error, plus the trapezoidal quadrature of the powers on the recorded
-    samples (second order in the sample spacing; pass ``max_step`` to ``simulate`` to
-    refine it).  For a passive walker it needs no samples at all (a run with
-    ``record=False`` gives the same budget).
+    integration error, plus the quadrature of the powers on the recorded samples
+    (composite Simpson on each stretch between impacts, :func:`simpson`; pass
+    ``max_step`` to ``simulate`` to refine it).  For a passive walker it needs no
+    samples at all (a run with ``record=False`` gives the same budget).
 
 Cost of transport
     ``cost_of_transport = (actuator_positive_work + max(gravity_work, 0)) /
@@ -28,9 +29,11 @@ Cost of transport
     ``distance`` the sum of the step lengths (along the ground).  Negative actuator
     work (braking) is not credited back, and external forces (pushes) are not counted
     as an input.  For a passive walker on a period-one gait it is ``sin(gamma)``
-    (the slope pays for the impacts); for an actuated walker on level ground it is
-    the specific mechanical cost of transport ``c_mt`` of Collins, Ruina, Tedrake and
-    Wisse (2005, Science 307).
+    (the slope pays for the impacts); for an actuated walker on a gait on level
+    ground (gravity's work zero over a period) it is the specific mechanical cost of
+    transport ``c_mt`` of Collins, Ruina, Tedrake and Wisse (2005, Science 307).  On a
+    transient, a drop of the centre of mass counts as an input (a walk from the
+    biped's rest pose lowers it by about 1 mm).
 """
 from __future__ import annotations
 
@@ -41,7 +44,7 @@ import numpy as np
 
 from ..hybrid.trajectory import Trajectory
 
-__all__ = ["EnergyBudget", "energy_budget"]
+__all__ = ["EnergyBudget", "energy_budget", "check_energy_hooks", "simpson"]
 
 
 @dataclass(frozen=True)
@@ -57,7 +60,8 @@ class EnergyBudget:
     duration, distance : float
         Time walked and the sum of the step lengths of its footfalls.
     footfalls, impacts : int
-        Number of footfalls and of impacts (knee strikes included).
+        Number of footfalls and of impacts (knee strikes included; the edges of a
+        push's window are transitions, not impacts).
     kinetic_change : float
         ``T_end - T_start``.
     gravity_work : float
@@ -97,7 +101,7 @@ class EnergyBudget:
     cost_of_transport: float
     status: str
     energy_unit: str = "J"
-    impact_losses: np.ndarray = field(default_factory=lambda: np.zeros(0), repr=False)
+    impact_losses: np.ndarray = field(default_factory=lambda: np.zeros(0), repr=False, compare=False)
     impact_kinds: tuple = field(default=(), repr=False)
 
     @property
@@ -122,13 +126,39 @@ class EnergyBudget:
                 f"cost of transport {self.cost_of_transport:.6g}, status {self.status!r})")
 
 
+def simpson(y, x) -> float:
+    """``int y dx`` by the composite Simpson rule on the (non-uniform) samples ``x``.
+
+    Pairs of intervals ``(h0, h1)`` take the three-point rule exact for quadratics;
+    with an odd number of intervals the last one takes Cartwright's correction (the
+    quadratic through the last three samples), as ``scipy.integrate.simpson`` does
+    from scipy 1.11 (1.10 averaged two rules instead: written here so the budget does
+    not depend on the scipy version).  One interval: the trapezoid.
+    """
+    y, x = np.asarray(y, float), np.asarray(x, float)
+    n = len(x) - 1  # intervals
+    if n < 1:
+        return 0.0
+    if n == 1:
+        return float(0.5 * (y[0] + y[1]) * (x[1] - x[0]))
+    h = np.diff(x)
+    m = n if n % 2 == 0 else n - 1
+    h0, h1 = h[0:m:2], h[1:m:2]
+    y0, y1, y2 = y[0:m:2], y[1:m + 1:2], y[2:m + 1:2]
+    s = (h0 + h1) / 6.0
+    total = float(np.sum(s * ((2.0 - h1 / h0) * y0 + (h0 + h1) ** 2 / (h0 * h1) * y1 + (2.0 - h0 / h1) * y2)))
+    if n % 2:
+        a, b = h[-2], h[-1]
+        total += float((2 * b * b + 3 * a * b) / (6 * (a + b)) * y[-1] + (b * b + 3 * a * b) / (6 * a) * y[-2]
+                       - b ** 3 / (6 * a * (a + b)) * y[-3])
+    return total
+
+
 def _work(trajectory, key, energy_scale, time_scale):
     """``(net, positive, negative)`` integrals of the power signal ``key`` over the
-    samples, in model units (zeros without the signal): Simpson's rule on each
+    samples, in model units (zeros without the signal): :func:`simpson` on each
     stretch between impacts (where both samples share a time, so nothing is
     integrated across a jump)."""
-    from scipy.integrate import simpson
-
     P = trajectory.signals.get(key)
     if P is None:
         return 0.0, 0.0, 0.0
@@ -137,14 +167,25 @@ def _work(trajectory, key, energy_scale, time_scale):
     cuts = np.flatnonzero(np.diff(t) <= 0.0) + 1
     net = pos = 0.0
     for lo, hi in zip(np.r_[0, cuts], np.r_[cuts, len(t)]):
-        y, ts = P[lo:hi], t[lo:hi]
-        if len(ts) == 2:  # one interval: the trapezoid
-            net += 0.5 * (y[0] + y[1]) * (ts[1] - ts[0])
-            pos += 0.5 * (max(y[0], 0.0) + max(y[1], 0.0)) * (ts[1] - ts[0])
-        elif len(ts) > 2:
-            net += float(simpson(y, x=ts))
-            pos += float(simpson(np.maximum(y, 0.0), x=ts))
+        net += simpson(P[lo:hi], t[lo:hi])
+        pos += simpson(np.maximum(P[lo:hi], 0.0), t[lo:hi])
     return float(net), float(pos), float(net - pos)
+
+
+def check_energy_hooks(model):
+    """``ValueError`` unless ``model`` defines what a budget needs: ``energy_terms``,
+    ``weight`` and ``step_length`` (every walker of the library does)."""
+    from ..models.base import Walker
+
+    name = type(model).__name__
+    if getattr(type(model), "energy_terms", Walker.energy_terms) is Walker.energy_terms:
+        raise ValueError(f"energy_budget: {name} does not define energy_terms")
+    try:
+        model.weight
+    except NotImplementedError:
+        raise ValueError(f"energy_budget: {name} does not define weight") from None
+    if not callable(getattr(model, "step_length", None)):
+        raise ValueError(f"energy_budget: {name} does not define step_length")
 
 
 def energy_budget(trajectory, model=None, *, controller=None, tol=None, backend="scipy") -> EnergyBudget:
@@ -190,11 +231,14 @@ def energy_budget(trajectory, model=None, *, controller=None, tol=None, backend=
         model = cycle.model if model is None else model
         if model is None:
             raise ValueError("energy_budget: the limit cycle carries no model; pass model=")
+        check_energy_hooks(model)
         trajectory = simulate(model, cycle.state, steps=cycle.period, controller=controller, tol=tol,
                               backend=backend)
         if not trajectory.success:
+            hint = ("; a closed-loop cycle needs its controller=" if controller is None
+                    and hasattr(model, "joint_power") else "")
             raise ValueError(f"energy_budget: one period from the cycle's state did not complete "
-                             f"({trajectory.status}: {trajectory.message})")
+                             f"({trajectory.status}: {trajectory.message}){hint}")
     elif controller is not None or tol is not None or backend != "scipy":
         raise ValueError("energy_budget: controller, tol and backend apply to a LimitCycle only "
                          "(a trajectory is already simulated)")
@@ -204,11 +248,7 @@ def energy_budget(trajectory, model=None, *, controller=None, tol=None, backend=
     model = trajectory.model if model is None else model
     if model is None:
         raise ValueError("energy_budget: the trajectory carries no model; pass model=")
-    for hook in ("energy_terms", "weight", "step_length"):
-        try:
-            getattr(model, hook)
-        except NotImplementedError:
-            raise ValueError(f"energy_budget: {type(model).__name__} does not define {hook}") from None
+    check_energy_hooks(model)
     energy_scale, length_scale, time_scale = 1.0, 1.0, 1.0
     unit = getattr(model, "energy_unit", "J")
     if trajectory.time_unit is not None and trajectory.time_unit != getattr(model, "time_unit", None):
@@ -235,6 +275,8 @@ def energy_budget(trajectory, model=None, *, controller=None, tol=None, backend=
 
     losses, kinds, distance, footfalls = [], [], 0.0, 0
     for imp in trajectory.impacts:
+        if np.array_equal(imp.state_minus, imp.state_plus) and not imp.footfall:
+            continue  # an identity transition (a push's window edge), not an impact
         Tm, _ = model.energy_terms(state(imp.state_minus), imp.source)
         Tp, _ = model.energy_terms(state(imp.state_plus), imp.target)
         losses.append(Tm - Tp)
@@ -247,7 +289,9 @@ def energy_budget(trajectory, model=None, *, controller=None, tol=None, backend=
 
     if hasattr(model, "joint_power") and "power" not in trajectory.signals:
         raise ValueError(f"energy_budget: the power of a {type(model).__name__}'s torques and forces is "
-                         "integrated on the recorded samples: simulate with record=True")
+                         "integrated on the recorded samples, and this trajectory has none (signals "
+                         "'power'): simulate with record=True (a file saved by an older version: "
+                         "simulate again)")
     works = {key: _work(trajectory, key, energy_scale, time_scale) for key in ("power", "external_power")}
     act, act_pos, act_neg = works["power"]
     ext = works["external_power"][0]

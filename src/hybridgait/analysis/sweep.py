@@ -34,7 +34,8 @@ import numpy as np
 from ..hybrid.model import DomainError, InvalidStateError
 from ..hybrid.tolerances import resolve_tol
 from .params import check_changeable, check_param, closed_loop_param, system_at
-from .energetics import energy_budget
+from ..hybrid.simulate import simulate
+from .energetics import check_energy_hooks, energy_budget
 from .limit_cycle import find_limit_cycle
 from .step_map import step_map
 
@@ -93,14 +94,15 @@ ENERGY_COLUMNS = ("cost_of_transport", "impact_loss", "actuator_work", "actuator
 
 
 def _energy_columns(model, cycle, controller, tol, backend):
-    """The :data:`ENERGY_COLUMNS` of one grid point (NaN without a gait)."""
+    """The :data:`ENERGY_COLUMNS` of one grid point (NaN without a gait, or if one
+    period from the converged state does not complete)."""
     out = dict.fromkeys(ENERGY_COLUMNS, float("nan"))
     if cycle is not None and cycle.success:
-        try:
-            b = energy_budget(cycle, controller=controller, tol=tol, backend=backend)
-        except ValueError:  # one period from the converged state does not complete
-            return out
-        out.update({k: float(getattr(b, k)) for k in ENERGY_COLUMNS})
+        traj = simulate(model, cycle.state, steps=cycle.period, controller=controller, tol=tol,
+                        backend=backend)
+        if traj.success:
+            b = energy_budget(traj)
+            out.update({k: float(getattr(b, k)) for k in ENERGY_COLUMNS})
     return out
 
 
@@ -319,6 +321,8 @@ def sweep(model, params, *, start=None, period=1, continuation=True, executor=No
         raise ValueError(f"period must be an integer >= 1, got {period!r}")
     if not isinstance(energetics, (bool, np.bool_)):
         raise ValueError(f"energetics must be True or False, got {energetics!r}")
+    if energetics:
+        check_energy_hooks(model)
     path = Path(results_file) if results_file is not None else None
     if path is not None and not path.parent.is_dir():
         raise FileNotFoundError(f"results_file {str(path)!r}: its directory does not exist")
