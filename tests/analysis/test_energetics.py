@@ -201,3 +201,47 @@ def test_a_model_without_the_hooks_is_refused(compass, compass_cycle):
             energy_budget(traj)
         with pytest.raises(ValueError, match=f"does not define {hook}"):
             sweep(m, {"gamma": [0.05]}, energetics=True, progress=False)
+
+
+def test_step_budgets_add_up_to_the_walk(compass, compass_cycle):
+    from hybridgait.analysis import step_budgets
+
+    x0 = compass_cycle.state + np.array([0.0, 0.0, 0.05, -0.1])
+    walk = hg.simulate(compass, x0, steps=3)
+    whole, steps = energy_budget(walk), step_budgets(walk)
+    assert len(steps) == 3 and all(b.footfalls == 1 and b.impacts == 1 for b in steps)
+    for k in ("impact_loss", "gravity_work", "kinetic_change", "distance", "duration"):
+        assert sum(getattr(b, k) for b in steps) == pytest.approx(getattr(whole, k), rel=1e-12)
+    assert all(b.relative_residual < 1e-8 for b in steps)
+    # Each step's loss is its own impact's kinetic-energy drop; the losses differ
+    # along the transient (the gait's is the same every step).
+    T = lambda x: compass.energy_terms(x)[0]  # noqa: E731
+    np.testing.assert_allclose([b.impact_loss for b in steps],
+                               [T(i.state_minus) - T(i.state_plus) for i in walk.impacts], rtol=1e-14)
+    # A run without samples is rebuilt from its impacts: the same budgets.
+    bare = step_budgets(hg.simulate(compass, x0, steps=3, record=False))
+    assert bare == steps
+    # A fall: the last piece ends with it.
+    fall = step_budgets(hg.simulate(compass, [0.3, -0.3, -2.5, 0.0], steps=3))
+    assert [b.status for b in fall] == ["fell"]
+    with pytest.raises(ValueError, match="Trajectory"):
+        step_budgets(whole)
+
+
+def test_budget_plot_and_table(compass_cycle):
+    import matplotlib.pyplot as plt
+
+    from hybridgait.analysis import step_budgets
+    from hybridgait.plotting import plot_energy_budget
+
+    b = energy_budget(compass_cycle)
+    ax = b.plot()
+    assert len(ax.patches) == len(b.TERMS)
+    steps = step_budgets(hg.simulate(compass_cycle.model, compass_cycle.state, steps=2))
+    ax = plot_energy_budget(steps)
+    assert len(ax.patches) == 2 * len(b.TERMS) and ax.get_legend() is not None
+    html = b._repr_html_()
+    assert "cost_of_transport" in html and "impact_loss" in html
+    with pytest.raises(ValueError, match="no budget"):
+        plot_energy_budget([])
+    plt.close("all")

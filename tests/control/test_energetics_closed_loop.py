@@ -73,6 +73,17 @@ def test_push_work_is_force_times_displacement(biped, nominal_walk):
     assert b.relative_residual < 1e-6
 
 
+def test_step_budgets_of_the_closed_loop_add_up(nominal_walk):
+    from hybridgait.analysis import step_budgets
+
+    _, traj = nominal_walk
+    whole, steps = energy_budget(traj), step_budgets(traj)
+    assert len(steps) == 3
+    for k in ("impact_loss", "actuator_work", "actuator_positive_work", "gravity_work", "kinetic_change"):
+        assert sum(getattr(b, k) for b in steps) == pytest.approx(getattr(whole, k), rel=1e-10, abs=1e-12)
+    assert all(b.relative_residual < 1e-6 for b in steps)
+
+
 def test_closed_loop_budget_needs_the_samples(biped, nominal_walk):
     ctrl, _ = nominal_walk
     traj = hg.simulate(biped, ctrl.start_state(), steps=1, controller=ctrl, tol=WALK_TOL, record=False)

@@ -4,7 +4,7 @@ from .accuracy import MapError, step_map_error  # noqa: F401
 from .basin import BASIN_CLASSES, Basin, basin_of_attraction  # noqa: F401
 from .continuation import Bifurcation, Branch, continue_cycles, switch_branch  # noqa: F401
 from .params import set_params  # noqa: F401
-from .energetics import EnergyBudget, energy_budget  # noqa: F401
+from .energetics import EnergyBudget, energy_budget, step_budgets  # noqa: F401
 from .diagram import BifurcationDiagram, attractor_period, bifurcation_diagram  # noqa: F401
 from .jacobian import (SectionMapJacobian, StepJacobian, fd_jacobian, section_map_jacobian,  # noqa: F401
                        step_jacobian)

@@ -37,6 +37,7 @@ Cost of transport
 """
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass, field
 
@@ -44,7 +45,7 @@ import numpy as np
 
 from ..hybrid.trajectory import Trajectory
 
-__all__ = ["EnergyBudget", "energy_budget", "check_energy_hooks", "simpson"]
+__all__ = ["EnergyBudget", "energy_budget", "step_budgets", "check_energy_hooks", "simpson"]
 
 
 @dataclass(frozen=True)
@@ -117,6 +118,25 @@ class EnergyBudget:
         s = self.scale
         return abs(self.residual) / s if s > 0 else 0.0
 
+    #: The terms of the balance, in the order ``plot`` and the HTML table show them.
+    TERMS = ("gravity_work", "actuator_positive_work", "actuator_negative_work", "external_work",
+             "impact_loss", "kinetic_change", "residual")
+
+    def _repr_html_(self):
+        from .._display import html_table
+
+        rows = [(k, getattr(self, k), self.energy_unit) for k in self.TERMS]
+        rows += [("distance", self.distance, ""), ("footfalls", str(self.footfalls), ""),
+                 ("impacts", str(self.impacts), ""), ("cost_of_transport", self.cost_of_transport, "")]
+        return html_table("EnergyBudget", rows, note=f"status {self.status}; balance: kinetic_change = "
+                          "gravity + actuators + external - impact_loss + residual")
+
+    def plot(self, *, ax=None, **kwargs):
+        """Bars of the balance's terms; see :func:`hybridgait.plotting.plot_energy_budget`."""
+        from ..plotting.energy import plot_energy_budget
+
+        return plot_energy_budget(self, ax=ax, **kwargs)
+
     def __repr__(self):
         u = self.energy_unit
         return (f"EnergyBudget({self.footfalls} footfalls, distance {self.distance:.6g}, "
@@ -186,6 +206,60 @@ def check_energy_hooks(model):
         raise ValueError(f"energy_budget: {name} does not define weight") from None
     if not callable(getattr(model, "step_length", None)):
         raise ValueError(f"energy_budget: {name} does not define step_length")
+
+
+def step_budgets(trajectory, model=None) -> tuple:
+    """One :class:`EnergyBudget` per step of a trajectory: the samples from the start of
+    each step to just after the impact that ends it (the last one up to the end, a fall
+    included).  Their losses, works and distances add up to :func:`energy_budget`'s.
+
+    The step boundaries are the recorded impacts' sample pairs (each impact is in the
+    samples twice, at one time); a ``record=False`` run (its first and last samples
+    only) is rebuilt from its impacts, which is all a passive walker's budget needs.
+    Useful for transients: how a push's energy is worked off step by step.
+    """
+    if not isinstance(trajectory, Trajectory):
+        raise ValueError(f"trajectory must be a hybridgait Trajectory (from simulate), got "
+                         f"{type(trajectory).__name__}")
+    if len(trajectory.t) == 2 and trajectory.impacts and not trajectory.signals:
+        trajectory = _from_impacts(trajectory)
+    t = np.asarray(trajectory.t, float)
+    pairs = np.flatnonzero(np.diff(t) == 0.0)
+    if len(pairs) != len(trajectory.impacts):
+        raise ValueError(f"step_budgets: the trajectory's samples hold {len(pairs)} impact pairs for "
+                         f"{len(trajectory.impacts)} impacts (samples edited or joined by hand?)")
+    pieces, lo, first = [], 0, 0
+    for k, (i, imp) in enumerate(zip(pairs, trajectory.impacts)):
+        if imp.ends_step:
+            pieces.append((lo, int(i) + 2, first, k + 1))
+            lo, first = int(i) + 1, k + 1
+    if lo < len(t) - 1 or not pieces:
+        pieces.append((lo, len(t), first, len(trajectory.impacts)))
+    out = []
+    for a, b, ia, ib in pieces:
+        part = dataclasses.replace(
+            trajectory, t=trajectory.t[a:b], x=trajectory.x[a:b], phase=trajectory.phase[a:b],
+            impacts=trajectory.impacts[ia:ib], steps=sum(1 for i in trajectory.impacts[ia:ib] if i.ends_step),
+            signals={n: np.asarray(v)[a:b] for n, v in trajectory.signals.items()},
+            status=trajectory.status if b == len(t) else "completed")
+        out.append(energy_budget(part, model))
+    return tuple(out)
+
+
+def _from_impacts(traj):
+    """The samples of an unrecorded run rebuilt from its impacts: the start, each
+    impact's pre- and post-impact states, the end."""
+    names = list(traj.phase_names)
+    ts, xs, ph = [traj.t[0]], [traj.x[0]], [traj.phase[0]]
+    for imp in traj.impacts:
+        ts += [imp.t, imp.t]
+        xs += [imp.state_minus, imp.state_plus]
+        ph += [names.index(imp.source), names.index(imp.target)]
+    if traj.t[-1] != ts[-1]:
+        ts.append(traj.t[-1])
+        xs.append(traj.x[-1])
+        ph.append(traj.phase[-1])
+    return dataclasses.replace(traj, t=np.array(ts, float), x=np.array(xs, float), phase=np.array(ph))
 
 
 def energy_budget(trajectory, model=None, *, controller=None, tol=None, backend="scipy") -> EnergyBudget:

@@ -9,3 +9,4 @@ from .bifurcation import (plot_basin, plot_bifurcations, plot_branch, plot_diagr
                           plot_multipliers, plot_stability_map)
 from .animation import animate, inline, save_animation  # noqa: F401
 from .cycle import plot_cycle, plot_multipliers_circle  # noqa: F401
+from .energy import plot_energy_budget  # noqa: F401
