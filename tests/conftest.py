@@ -82,3 +82,22 @@ def simplest_cycle(simplest):
 @pytest.fixture(scope="session")
 def compass_cycle(compass):
     return hg.find_limit_cycle(compass)
+
+
+@pytest.fixture
+def interrupt_after(monkeypatch):
+    """``interrupt_after(module, name, n, once=False)``: replace ``module.name`` by a
+    wrapper that raises KeyboardInterrupt (where a user's Ctrl-C lands: inside the
+    computation) from its ``n``-th call on, or only at that call with ``once``."""
+    def install(module, name, n, once=False):
+        real, calls = getattr(module, name), {"n": 0}
+
+        def wrapper(*args, **kwargs):
+            calls["n"] += 1
+            if calls["n"] == n or (calls["n"] > n and not once):
+                raise KeyboardInterrupt
+            return real(*args, **kwargs)
+
+        monkeypatch.setattr(module, name, wrapper)
+
+    return install

@@ -83,8 +83,8 @@ def test_a_fall_has_a_budget_up_to_the_fall(compass):
     b = energy_budget(traj)
     assert b.status == "fell"
     assert b.relative_residual < 1e-8
-    if b.footfalls == 0:
-        assert math.isnan(b.cost_of_transport)
+    # It falls before its first footfall: no distance, no cost of transport.
+    assert b.footfalls == 0 and b.distance == 0.0 and math.isnan(b.cost_of_transport)
 
 
 def test_record_false_gives_the_same_budget(compass, compass_cycle):

@@ -499,31 +499,20 @@ def test_an_unconverged_eigenvalue_is_nan_not_a_number(monkeypatch):
     assert math.isnan(lam) and np.isnan(q).all() and bound <= 1e-10
 
 
-def test_an_interrupted_refinement_returns_the_last_round_solved(wheel, monkeypatch):
+def test_an_interrupted_refinement_returns_the_last_round_solved(wheel, interrupt_after):
     """Ctrl-C during refinement round 3 returns round 2's chain (the same as refine=2),
     marked interrupted; during the base mesh there is nothing to return."""
     from hybridgait.analysis import markov
 
     m, cycle = wheel
     two = markov_mfpt(m, cycle, terrain=TERRAIN, refine=2, backend=_backend())
-    real, calls = markov._refined_points, {"n": 0}
-
-    def refined_points(*args, **kwargs):
-        calls["n"] += 1
-        if calls["n"] == 3:
-            raise KeyboardInterrupt
-        return real(*args, **kwargs)
-
-    monkeypatch.setattr(markov, "_refined_points", refined_points)
+    interrupt_after(markov, "_refined_points", 3, once=True)
     r = markov_mfpt(m, cycle, terrain=TERRAIN, refine=10, backend=_backend())
     assert r.interrupted and r.refinements == 2 and "interrupted" in repr(r)
     assert r.mfpt == two.mfpt and len(r.points) == len(two.points) and not two.interrupted
     assert [h.mfpt for h in r.history] == [h.mfpt for h in two.history]
     assert [h.points for h in r.history] == [h.points for h in two.history]
 
-    def explore(*args, **kwargs):
-        raise KeyboardInterrupt
-
-    monkeypatch.setattr(markov, "_explore", explore)
+    interrupt_after(markov, "_explore", 1)
     with pytest.raises(KeyboardInterrupt):
         markov_mfpt(m, cycle, terrain=TERRAIN, backend=_backend())

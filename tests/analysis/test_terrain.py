@@ -289,23 +289,14 @@ def test_mfpt_estimate_of_a_geometric_walk():
     np.testing.assert_allclose(S[1:40], (1 - p) ** k[1:40], rtol=0.06)
 
 
-def test_first_passage_is_reproducible_and_partial_on_interrupt(wheel, monkeypatch):
+def test_first_passage_is_reproducible_and_partial_on_interrupt(wheel, interrupt_after):
     m, cycle = wheel
     a = first_passage(m, cycle, sigma=0.01, walkers=4, max_steps=40, seed=9)
     b = first_passage(m, cycle, sigma=0.01, walkers=6, max_steps=40, seed=9)
     np.testing.assert_array_equal(a.steps, b.steps[:4])  # walker i's slopes are its own
     from hybridgait.analysis import terrain
 
-    calls = {"n": 0}
-    real = terrain.terrain_step
-
-    def stop_after_50(*args, **kw):
-        calls["n"] += 1
-        if calls["n"] > 50:
-            raise KeyboardInterrupt
-        return real(*args, **kw)
-
-    monkeypatch.setattr(terrain, "terrain_step", stop_after_50)
+    interrupt_after(terrain, "terrain_step", 51)
     part = first_passage(m, cycle, sigma=0.01, walkers=4, max_steps=40, seed=9)
     assert part.interrupted and "interrupted" in set(part.status)
     assert 0 < part.steps.sum() <= 50

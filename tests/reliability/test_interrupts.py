@@ -2,9 +2,7 @@
 standard: nothing is lost).  The interrupt is raised from inside the computation, where
 a user's Ctrl-C lands: in a setter, or in a walk of a worker thread."""
 import numpy as np
-import pytest
 
-import hybridgait as hg
 from hybridgait.analysis import basin_of_attraction, bifurcation_diagram, continue_cycles, sweep
 
 
@@ -59,21 +57,12 @@ def test_interrupted_sweep_returns_the_finished_lines_and_drops_the_rest(compass
     assert setter.calls == calls  # nothing ran after the interrupt
 
 
-def test_interrupted_basin_labels_the_rest(compass, compass_cycle, monkeypatch):
+def test_interrupted_basin_labels_the_rest(compass, compass_cycle, interrupt_after):
     from concurrent.futures import ThreadPoolExecutor
 
     from hybridgait.analysis import basin as basin_module
 
-    calls = {"n": 0}
-    real = basin_module.simulate
-
-    def simulate(*args, **kwargs):
-        calls["n"] += 1
-        if calls["n"] > 6:
-            raise KeyboardInterrupt
-        return real(*args, **kwargs)
-
-    monkeypatch.setattr(basin_module, "simulate", simulate)
+    interrupt_after(basin_module, "simulate", 7)
     with ThreadPoolExecutor(1) as ex:
         b = basin_of_attraction(compass, compass_cycle, n=(4, 4), steps=5, chunk=4, executor=ex)
     counts = b.counts()

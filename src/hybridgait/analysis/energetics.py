@@ -45,7 +45,8 @@ import numpy as np
 
 from ..hybrid.trajectory import Trajectory
 
-__all__ = ["EnergyBudget", "energy_budget", "step_budgets", "check_energy_hooks", "simpson"]
+__all__ = ["EnergyBudget", "energy_budget", "step_budgets", "period_trajectory", "check_energy_hooks",
+           "simpson"]
 
 
 @dataclass(frozen=True)
@@ -246,6 +247,15 @@ def step_budgets(trajectory, model=None) -> tuple:
     return tuple(out)
 
 
+def period_trajectory(model, cycle, *, controller=None, tol=None, backend="scipy") -> Trajectory:
+    """One period of ``cycle`` (``cycle.period`` step maps) simulated and recorded from
+    its state: the walk :func:`energy_budget` takes the budget of (its status says
+    whether the period completed)."""
+    from ..hybrid.simulate import simulate
+
+    return simulate(model, cycle.state, steps=cycle.period, controller=controller, tol=tol, backend=backend)
+
+
 def _from_impacts(traj):
     """The samples of an unrecorded run rebuilt from its impacts: the start, each
     impact's pre- and post-impact states, the end."""
@@ -296,33 +306,28 @@ def energy_budget(trajectory, model=None, *, controller=None, tol=None, backend=
     True
     """
     from .limit_cycle import LimitCycle
-    from ..hybrid.simulate import simulate
 
-    if isinstance(trajectory, LimitCycle):
-        cycle = trajectory
-        if not cycle.success:
-            raise ValueError(f"energy_budget: the limit cycle was not found ({cycle.message})")
-        model = cycle.model if model is None else model
-        if model is None:
-            raise ValueError("energy_budget: the limit cycle carries no model; pass model=")
-        check_energy_hooks(model)
-        trajectory = simulate(model, cycle.state, steps=cycle.period, controller=controller, tol=tol,
-                              backend=backend)
+    is_cycle = isinstance(trajectory, LimitCycle)
+    if not (is_cycle or isinstance(trajectory, Trajectory)):
+        raise ValueError(f"trajectory must be a hybridgait Trajectory (from simulate) or a LimitCycle, "
+                         f"got {type(trajectory).__name__}")
+    if not is_cycle and (controller is not None or tol is not None or backend != "scipy"):
+        raise ValueError("energy_budget: controller, tol and backend apply to a LimitCycle only "
+                         "(a trajectory is already simulated)")
+    if is_cycle and not trajectory.success:
+        raise ValueError(f"energy_budget: the limit cycle was not found ({trajectory.message})")
+    model = trajectory.model if model is None else model
+    if model is None:
+        raise ValueError(f"energy_budget: the {'limit cycle' if is_cycle else 'trajectory'} carries "
+                         "no model; pass model=")
+    check_energy_hooks(model)
+    if is_cycle:
+        trajectory = period_trajectory(model, trajectory, controller=controller, tol=tol, backend=backend)
         if not trajectory.success:
             hint = ("; a closed-loop cycle needs its controller=" if controller is None
                     and hasattr(model, "joint_power") else "")
             raise ValueError(f"energy_budget: one period from the cycle's state did not complete "
                              f"({trajectory.status}: {trajectory.message}){hint}")
-    elif controller is not None or tol is not None or backend != "scipy":
-        raise ValueError("energy_budget: controller, tol and backend apply to a LimitCycle only "
-                         "(a trajectory is already simulated)")
-    if not isinstance(trajectory, Trajectory):
-        raise ValueError(f"trajectory must be a hybridgait Trajectory (from simulate) or a LimitCycle, "
-                         f"got {type(trajectory).__name__}")
-    model = trajectory.model if model is None else model
-    if model is None:
-        raise ValueError("energy_budget: the trajectory carries no model; pass model=")
-    check_energy_hooks(model)
     energy_scale, length_scale, time_scale = 1.0, 1.0, 1.0
     unit = getattr(model, "energy_unit", "J")
     if trajectory.time_unit is not None and trajectory.time_unit != getattr(model, "time_unit", None):

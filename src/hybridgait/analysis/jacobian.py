@@ -38,6 +38,7 @@ from ..hybrid.integrate import integrate_phase
 from ..hybrid.simulate import check_start_time, check_state
 from ..hybrid.model import DomainError, InvalidStateError
 from ..hybrid.tolerances import resolve_tol
+from .limit_cycle import section_message, section_success
 
 __all__ = ["StepJacobian", "SectionMapJacobian", "step_jacobian", "section_map_jacobian", "fd_jacobian"]
 
@@ -252,17 +253,8 @@ class SectionMapJacobian(NamedTuple):
     jacobian: Optional[np.ndarray]
     steps: tuple
 
-    @property
-    def success(self) -> bool:
-        return self.z is not None
-
-    @property
-    def message(self) -> str:
-        """The failed step's status and reason ("" on success)."""
-        if self.success or not self.steps:
-            return ""
-        last = self.steps[-1]
-        return f"{last.status}: {last.message}"
+    success = property(section_success, doc="True when every step succeeded (``z`` is set).")
+    message = property(section_message, doc='The failed step\'s status and reason ("" on success).')
 
 
 def section_map_jacobian(model, z, *, period=1, tol=None, method="DOP853", controller=None) -> SectionMapJacobian:

@@ -108,6 +108,20 @@ class LimitCycle:
         return plot_cycle(self, axes=axes, **kwargs)
 
 
+def section_success(result) -> bool:
+    """A section map's result (:class:`SectionMapResult`, :class:`SectionMapJacobian`)
+    succeeded: every step did, and ``z`` is set."""
+    return result.z is not None
+
+
+def section_message(result) -> str:
+    """The failed step's ``"status: reason"`` of a section map's result ("" on success)."""
+    if section_success(result) or not result.steps:
+        return ""
+    last = result.steps[-1]
+    return f"{last.status}: {last.message}"
+
+
 class SectionMapResult(NamedTuple):
     """``P^period(z)`` on the Poincare section (:func:`section_map`); unpacks as
     ``z_next, steps = section_map(...)``.
@@ -123,17 +137,8 @@ class SectionMapResult(NamedTuple):
     z: Optional[np.ndarray]
     steps: tuple
 
-    @property
-    def success(self) -> bool:
-        return self.z is not None
-
-    @property
-    def message(self) -> str:
-        """The failed step's status and reason ("" on success)."""
-        if self.success or not self.steps:
-            return ""
-        last = self.steps[-1]
-        return f"{last.status}: {last.message}"
+    success = property(section_success, doc="True when every step succeeded (``z`` is set).")
+    message = property(section_message, doc='The failed step\'s status and reason ("" on success).')
 
 
 def section_map(model, z, *, period=1, tol=None, method="DOP853", controller=None,

@@ -34,8 +34,7 @@ import numpy as np
 from ..hybrid.model import DomainError, InvalidStateError
 from ..hybrid.tolerances import resolve_tol
 from .params import check_changeable, check_param, closed_loop_param, system_at
-from ..hybrid.simulate import simulate
-from .energetics import check_energy_hooks, energy_budget
+from .energetics import check_energy_hooks, energy_budget, period_trajectory
 from .limit_cycle import find_limit_cycle
 from .step_map import step_map
 
@@ -98,8 +97,7 @@ def _energy_columns(model, cycle, controller, tol, backend):
     period from the converged state does not complete)."""
     out = dict.fromkeys(ENERGY_COLUMNS, float("nan"))
     if cycle is not None and cycle.success:
-        traj = simulate(model, cycle.state, steps=cycle.period, controller=controller, tol=tol,
-                        backend=backend)
+        traj = period_trajectory(model, cycle, controller=controller, tol=tol, backend=backend)
         if traj.success:
             b = energy_budget(traj)
             out.update({k: float(getattr(b, k)) for k in ENERGY_COLUMNS})

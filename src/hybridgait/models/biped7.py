@@ -803,9 +803,9 @@ class Biped7(Walker):
                 cop = tau[:, 0] / R[:, 1]
             margins = np.array([self.contact_margins(a, r) for a, r in zip(tau[:, 0], R)]).reshape(n, 5)
             out = {"torques": tau, "grf": R, "cop": cop, "contact_ok": np.all(margins >= 0, axis=1),
-                   "power": self.joint_power(x, tau),
-                   "external_power": np.array([self.external_power(x[k], active_of[phase_list[phase_index[k]]])
-                                               for k in range(n)])}
+                   "power": self.joint_power(x, tau), "external_power": np.zeros(n)}
+            for k in range(n) if disturbances else ():  # the pushes' power where one is active
+                out["external_power"][k] = self.external_power(x[k], active_of[phase_list[phase_index[k]]])
             if controller is not None and hasattr(controller, "output_signals"):
                 out.update(controller.output_signals(x))
             return out
