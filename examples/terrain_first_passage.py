@@ -31,6 +31,8 @@ def main():
     cycle = hg.find_limit_cycle(model)
     gs = gait_sensitivity(model, cycle)
     print(f"gait sensitivity norm (step time, step length): {gs.norm():.4g} per rad")
+    floor = gait_sensitivity(model, cycle, disturbance="height")  # Hobbelen and Wisse's floor steps
+    print(f"  and to floor height variations: {floor.norm():.4g} per m")
     backend = "fast" if fast.available() else "scipy"
     walkers = 120 if backend == "fast" else 30
     if backend == "scipy":

@@ -219,6 +219,8 @@ def test_terrain_matches_the_api_and_saves(tmp_path):
     assert (doc["failures"], doc["attempts"]) == (ref.failures, ref.attempts)
     assert json.loads(out)["gait_sensitivity_norm"] == pytest.approx(
         gait_sensitivity_norm(model, cycle), rel=1e-9)
+    assert json.loads(out)["gait_sensitivity_norm_floor_height"] == pytest.approx(
+        gait_sensitivity_norm(model, cycle, disturbance="height"), rel=1e-9)
     saved = hg.load(tmp_path / "fp.json")
     np.testing.assert_array_equal(saved["first_passage"].steps, ref.steps)
     assert type(saved["first_passage"].model) is hg.RimlessWheel

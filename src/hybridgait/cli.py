@@ -519,10 +519,12 @@ def cmd_terrain(args, extra):
         _emit(args, {"model": _model_json(args.model, model), "cycle": _cycle_json(cycle)},
               repr(cycle))
         return 1
-    gsn = gs = None
+    gsn = gs = gsn_floor = None
     if cycle.stable:
         gs = gait_sensitivity(model, cycle, tol=tol, backend=args.backend)
         gsn = gs.norm()
+        # Floor steps land on offset ground: the reference path's guards only.
+        gsn_floor = gait_sensitivity(model, cycle, disturbance="height", tol=tol).norm()
     if args.chain is not None and not cycle.stable:
         raise CliError("--chain needs a stable gait (its mesh is whitened by the gait's linearization)")
     terrain = chain = None
@@ -545,6 +547,7 @@ def cmd_terrain(args, extra):
     lo, hi = fp.mfpt_interval()
     payload = {"model": _model_json(args.model, model), "cycle": _cycle_json(cycle),
                "gait_sensitivity_norm": _num(gsn) if gsn is not None else None,
+               "gait_sensitivity_norm_floor_height": _num(gsn_floor) if gsn_floor is not None else None,
                "first_passage": {"sigma": fp.sigma, "ramps": args.chain,
                                  "walkers": fp.walkers, "max_steps": fp.max_steps,
                                  "seed": fp.seed, "failures": fp.failures, "attempts": fp.attempts,
@@ -562,7 +565,9 @@ def cmd_terrain(args, extra):
                                    "interpolation": chain.interpolation, "complete": chain.complete,
                                    "leave_share": chain.leave_share, "maps": chain.maps,
                                    "solve_error": chain.solve_error}
-    gsn_text = f"{gsn:.6g} per rad" if gsn is not None else "none (the gait is unstable)"
+    unit = getattr(model, "length_unit", "m")
+    gsn_text = (f"{gsn:.6g} per rad of slope, {gsn_floor:.6g} per {unit} of floor height"
+                if gsn is not None else "none (the gait is unstable)")
     _emit(args, payload, f"{cycle!r}\ngait sensitivity norm (step time, step length): {gsn_text}\n{fp!r}"
           + (f"\n{chain!r}" if chain is not None else "")
           + (f"\nwrote {args.save}" if args.save else ""))

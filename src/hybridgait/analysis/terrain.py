@@ -1,4 +1,5 @@
-"""Walking on uneven ground: every step on a ramp of its own slope.
+"""Walking on uneven ground: every step on a ramp of its own slope, optionally
+landing on a floor step.
 
 Terrain model
     The ground under step ``k`` is a straight ramp of slope ``gamma_k`` through that
@@ -10,6 +11,19 @@ Terrain model
     described on that ramp (:meth:`~hybridgait.models.base.Walker.on_ramp`).  One
     ramp per step map: for :class:`~hybridgait.models.AsymmetricCompassGait`, whose
     step map is a stride, both footfalls of a stride share a ramp.
+
+Floor steps
+    A step may also land on ground ``h_k`` above the ramp's extension (vertical, model
+    length units, negative for a step down; the floor height variations of Hobbelen
+    and Wisse 2007): the swing foot strikes when it comes down through that level in
+    front of the stance foot, and the next ramp starts at the new stance foot.  The
+    level's edge (the riser) is never touched and the trailing foot's old ground is
+    not an obstacle: the walker only meets the offset ground with its footfall
+    (:meth:`~hybridgait.models.base.Walker.hybrid_on_ground`).  Ramps translate
+    without changing any angle, so ``s_{k+1} = F(s_k, d_k, h_k)`` with the landing
+    guard moved by ``h_k cos(gamma_k)`` along the ramp's normal; a stride map lands
+    both its footfalls on a step of ``h_k``.  Nonzero heights run on the reference
+    path only.
 
 Frame
     States are given relative to the walker's *nominal* slope ``model.gamma``:
@@ -23,7 +37,8 @@ Frame
     landed), ``F(s, 0)`` is the step map, and a gait's fixed point is ``F``'s.
 
 Linearization (:func:`gait_sensitivity`)
-    At a period-one gait ``s*``: ``ds_{k+1} = A ds_k + B d_k`` and, for the gait
+    At a period-one gait ``s*``, for slope deviations ``d_k`` (or floor steps
+    ``h_k`` in their place): ``ds_{k+1} = A ds_k + B d_k`` and, for the gait
     indicators ``g_k`` (step time, step length, ...), ``dg_k = C ds_k + D d_k``.  The
     gait sensitivity norm of Hobbelen and Wisse (2007) is the 2-norm of the
     indicators' response to one unit slope disturbance over all later steps,
@@ -33,8 +48,9 @@ Linearization (:func:`gait_sensitivity`)
     ``sigma`` (small ``sigma``).
 
 First passage (:func:`first_passage`)
-    Monte Carlo walks on slopes ``gamma + sigma * N(0, 1)``, independent per step,
-    until the walker falls or ``max_steps`` steps are done.  The mean first-passage
+    Monte Carlo walks on slopes ``gamma + sigma * N(0, 1)`` (and floor steps
+    ``height_sigma * N(0, 1)``), independent per step, until the walker falls or
+    ``max_steps`` steps are done.  The mean first-passage
     time (MFPT, steps) is estimated with a constant per-step failure probability (the
     metastable regime of Byl and Tedrake), censored walks included.
 """
@@ -52,7 +68,8 @@ from .jacobian import fd_jacobian
 from .step_map import StepResult, step_map
 
 __all__ = ["TerrainWalk", "walk_terrain", "terrain_step", "GaitSensitivity", "gait_sensitivity",
-           "gait_sensitivity_norm", "FirstPassage", "first_passage", "DiscreteSlopes", "INDICATORS"]
+           "gait_sensitivity_norm", "FirstPassage", "first_passage", "DiscreteSlopes", "INDICATORS",
+           "DISTURBANCES"]
 
 #: Gait indicators available besides the state components (model units).
 INDICATORS = ("step_time", "step_length")
@@ -94,15 +111,47 @@ def _indicator_units(model, indicators):
     return [{"step_time": tu, "step_length": lu}.get(n, su.get(n, "")) for n in indicators]
 
 
-def terrain_step(model, s, dgamma, *, tol=None, method="DOP853", backend="scipy") -> StepResult:
-    """One step on a ramp ``dgamma`` rad steeper than ``model.gamma`` (:math:`F(s, d)`).
+class _OnGround:
+    """``model`` for one step map whose footfall lands on offset ground: the model's
+    :meth:`~hybridgait.models.base.Walker.hybrid_on_ground` system with the rest of
+    what :func:`~hybridgait.analysis.step_map` reads (reference path only)."""
+
+    def __init__(self, model, ground):
+        self.hybrid = model.hybrid_on_ground(ground)
+        self.state_names = model.state_names
+        self.max_step_time = model.max_step_time
+        self.step_length = model.step_length
+
+
+def check_height(height, backend="scipy", name="height") -> float:
+    """``height`` as a float: a finite real number (model length units); a nonzero
+    one needs ``backend="scipy"`` (the compiled guards land on the slope line)."""
+    if isinstance(height, bool) or not isinstance(height, (int, float, np.integer, np.floating)) \
+            or not math.isfinite(height):
+        raise ValueError(f"{name} must be a finite real number (floor height, model length units), "
+                         f"got {height!r}")
+    if height and backend == "fast":
+        raise ValueError(f"backend='fast' lands every footfall on the ramp's line: a nonzero {name} "
+                         "(floor step) needs backend='scipy'")
+    return float(height)
+
+
+def terrain_step(model, s, dgamma=0.0, *, height=0.0, tol=None, method="DOP853",
+                 backend="scipy") -> StepResult:
+    """One step on a ramp ``dgamma`` rad steeper than ``model.gamma``, landing on
+    ground ``height`` above the ramp's extension (:math:`F(s, d, h)`, module docstring).
 
     ``s`` and the returned ``state`` are start-of-step states in the nominal slope's
-    frame (module docstring); ``step_length`` is measured along the ramp.  A fall is a
-    status, never an exception; a ramp outside ``(-pi/2, pi/2)`` raises ``ValueError``.
+    frame; ``step_length`` is measured along the ramp.  ``height`` is vertical (along
+    gravity), in model length units, negative for a step down (default 0: no floor
+    step); a nonzero one needs ``backend="scipy"``.  A fall is a status, never an
+    exception; a ramp outside ``(-pi/2, pi/2)`` raises ``ValueError``.
     """
     _check_model(model)
+    h = check_height(height, backend)
     m = model.with_params(gamma=model.gamma + float(dgamma)) if dgamma else model
+    if h:  # the ramp's line moved vertically by h is at h cos(gamma) along its normal
+        m = _OnGround(m, h * math.cos(m.gamma))
     # The start state is physical on the ramp it landed on (the walk's first state is
     # checked by walk_terrain / first_passage, later ones come from an impact); on the
     # new ramp the trailing foot lies below the ramp's extension behind the stance foot,
@@ -131,6 +180,10 @@ class TerrainWalk:
     status, message : str
         ``"completed"`` if all ``K`` steps were taken, else the failing step's status
         (``"fell"``, ``"no_impact"``, ...) and its message.
+    heights : ndarray (K,)
+        Floor step of each step: height of its landing ground above its ramp's
+        extension through the stance foot (vertical, model length units, negative
+        down); zeros for a walk on ramps alone.
     """
 
     slopes: np.ndarray
@@ -141,6 +194,11 @@ class TerrainWalk:
     message: str
     #: The walker; its ``gamma`` is the nominal slope the states are measured from.
     model: object = field(default=None, repr=False, compare=False)
+    heights: np.ndarray = None
+
+    def __post_init__(self):
+        if self.heights is None:  # a walk on ramps alone (and results saved before heights)
+            object.__setattr__(self, "heights", np.zeros(np.asarray(self.slopes).size))
 
     @property
     def success(self) -> bool:
@@ -157,6 +215,8 @@ class TerrainWalk:
 
     def __repr__(self):
         g = f", nominal gamma={self.model.gamma:.6g} rad" if self.model is not None else ""
+        if np.any(self.heights):
+            g += f", floor steps {self.heights.min():.6g} .. {self.heights.max():.6g}"
         return (f"TerrainWalk(steps_done={self.steps_done} of {self.slopes.size}, status={self.status!r}, "
                 f"slopes {self.slopes.min():.6g} .. {self.slopes.max():.6g} rad{g})")
 
@@ -167,6 +227,8 @@ class TerrainWalk:
         rows = [("steps_done", f"{self.steps_done} of {self.slopes.size}", "steps"),
                 ("status", self.status, ""),
                 ("slopes", f"{self.slopes.min():.6g} .. {self.slopes.max():.6g}", "rad")]
+        if np.any(self.heights):
+            rows.append(("floor steps", f"{self.heights.min():.6g} .. {self.heights.max():.6g}", lu))
         if self.steps_done:
             rows += [("mean step_time", float(np.mean(self.step_times)), tu),
                      ("mean step_length", float(np.mean(self.step_lengths)), lu)]
@@ -174,31 +236,46 @@ class TerrainWalk:
         return html_table(f"Walk of {name} over {self.slopes.size} ramps", rows, note=self.message)
 
 
-def walk_terrain(model, x0, slopes, *, tol=None, method="DOP853", backend="scipy") -> TerrainWalk:
+def walk_terrain(model, x0, slopes=None, *, heights=None, tol=None, method="DOP853",
+                 backend="scipy") -> TerrainWalk:
     """Walk from ``x0`` (a start-of-step state on ``model.gamma``, or a
     :class:`~hybridgait.LimitCycle` of ``model``) over ramps of slopes ``slopes``
     (absolute slopes in rad, one per step, e.g. ``model.gamma + deviations``; not
-    deviations, unlike :class:`DiscreteSlopes`), stopping at the first step that does
-    not complete."""
+    deviations, unlike :class:`DiscreteSlopes`) and floor steps ``heights`` (the
+    height of each step's landing ground above its ramp's extension, vertical, model
+    length units, negative down; :func:`terrain_step`), stopping at the first step
+    that does not complete.  Either may be omitted: the nominal slope, no floor steps.
+    Nonzero heights need ``backend="scipy"``."""
     _check_model(model)
     _check_cycle_model(model, x0, "x0")
     s = check_state(model, getattr(x0, "state", x0), "x0")
-    g = np.asarray(slopes, dtype=float).ravel()
+    if slopes is None and heights is None:
+        raise ValueError("give slopes (one ramp slope per step, rad), heights (one floor step per "
+                         "step, model length units) or both")
+    n = np.asarray(slopes if slopes is not None else heights, dtype=float).size
+    g = np.full(n, float(model.gamma)) if slopes is None else np.asarray(slopes, dtype=float).ravel()
     if g.size == 0 or not np.all(np.abs(g) < math.pi / 2):
         raise ValueError(f"slopes must be a non-empty sequence of slopes in (-pi/2, pi/2) rad, got {g}")
+    h = np.zeros(g.size) if heights is None else np.asarray(heights, dtype=float).ravel()
+    if h.size != g.size:
+        raise ValueError(f"heights must have one value per step, as slopes: got {h.size} heights for "
+                         f"{g.size} slopes")
+    for hk in h:  # finite, and on the reference path if nonzero
+        check_height(hk, backend, "heights")
     states, times, lengths = [s], [], []
     status, message = "completed", f"{g.size} step(s) completed"
-    for k, gk in enumerate(g):
-        r = terrain_step(model, states[-1], gk - model.gamma, tol=tol, method=method,
+    for k, (gk, hk) in enumerate(zip(g, h)):
+        r = terrain_step(model, states[-1], gk - model.gamma, height=hk, tol=tol, method=method,
                          backend=backend)
         if not r.success:
-            status, message = r.status, _step_message(k, f"(ramp {gk:.6g} rad) {r.message}")
+            where = f"ramp {gk:.6g} rad" + (f", floor step {hk:.6g}" if hk else "")
+            status, message = r.status, _step_message(k, f"({where}) {r.message}")
             break
         states.append(r.state)
         times.append(r.step_time)
         lengths.append(r.step_length)
     return TerrainWalk(g, np.array(states), np.array(times), np.array(lengths), status, message,
-                       model)
+                       model, h)
 
 
 def _indicator_index(model, names):
@@ -211,11 +288,15 @@ def _indicator_index(model, names):
 
 @dataclass(frozen=True)
 class GaitSensitivity:
-    """Step-to-step linearization of a gait under slope disturbances.
+    """Step-to-step linearization of a gait under slope or floor-height disturbances.
 
     ``ds_{k+1} = A ds_k + B d_k``, ``dg_k = C ds_k + D d_k`` (module docstring), with
-    ``s`` the full start-of-step state in the nominal slope's frame, ``d`` the ramp's
-    slope minus the nominal slope (rad) and ``g`` the indicators ``indicators``.
+    ``s`` the full start-of-step state in the nominal slope's frame, ``d`` the
+    disturbance of step ``k`` and ``g`` the indicators ``indicators``.  For
+    ``disturbance="slope"`` ``d`` is the ramp's slope minus the nominal slope (rad);
+    for ``"height"`` it is the floor step, the height of the landing ground above the
+    ramp's extension (vertical, model length units: Hobbelen and Wisse's 2007 floor
+    height variations).
 
     Attributes
     ----------
@@ -224,11 +305,12 @@ class GaitSensitivity:
     A : ndarray (n, n)
         Full-state step Jacobian (its nonzero eigenvalues are the gait's multipliers).
     B : ndarray (n,)
-        Response of the next start state to the ramp's slope, per rad.
+        Response of the next start state to the disturbance, per :attr:`unit`.
     C : ndarray (m, n), D : ndarray (m,)
-        Response of the indicators of a step to its start state and to its ramp.
+        Response of the indicators of a step to its start state and to its disturbance.
     indicators : tuple of str
         ``"step_time"``, ``"step_length"`` and the state components, in row order.
+    disturbance : {"slope", "height"}
     """
 
     state: np.ndarray
@@ -238,30 +320,43 @@ class GaitSensitivity:
     D: np.ndarray
     indicators: tuple
     model: object = field(default=None, repr=False, compare=False)
+    disturbance: str = "slope"
+
+    @property
+    def unit(self) -> str:
+        """Unit of the disturbance: ``"rad"`` for slopes, the model's length unit for
+        floor heights."""
+        if self.disturbance == "slope":
+            return "rad"
+        from .._display import units_of
+
+        return units_of(self.model)[1] if self.model is not None else "length unit"
 
     def __repr__(self):
         units = ", ".join(u or "1" for u in _indicator_units(self.model, self.indicators))
         try:
-            gsn = f"{self.norm():.6g} ({units}) per rad"
+            gsn = f"{self.norm():.6g} ({units}) per {self.unit}"
         except ValueError:
             gsn = "none (the gait is unstable)"
-        return (f"GaitSensitivity(indicators={self.indicators}, gsn={gsn}, "
-                f"spectral_radius={self.spectral_radius:.4g}, B={np.array2string(self.B, precision=4)})")
+        return (f"GaitSensitivity(indicators={self.indicators}, disturbance={self.disturbance!r}, "
+                f"gsn={gsn}, spectral_radius={self.spectral_radius:.4g}, "
+                f"B={np.array2string(self.B, precision=4)})")
 
     def _repr_html_(self):
         from .._display import html_table
 
-        units = _indicator_units(self.model, self.indicators)
+        units, du = _indicator_units(self.model, self.indicators), self.unit
         try:
-            rows = [("gait sensitivity norm", self.norm(), f"({', '.join(u or '1' for u in units)}) / rad")]
+            rows = [("gait sensitivity norm", self.norm(), f"({', '.join(u or '1' for u in units)}) / {du}")]
         except ValueError:
             rows = [("gait sensitivity norm", "none (unstable gait)", "")]
         rows.append(("spectral radius of A", self.spectral_radius, ""))
-        rows += [(f"D {n}", float(v), f"{u} / rad") for n, v, u in zip(self.indicators, self.D, units)]
+        rows += [(f"D {n}", float(v), f"{u} / {du}") for n, v, u in zip(self.indicators, self.D, units)]
         names = self.model.state_names if self.model is not None else [f"x[{i}]" for i in range(self.B.size)]
-        rows += [(f"B {n}", float(v), "per rad") for n, v in zip(names, self.B)]
+        rows += [(f"B {n}", float(v), f"per {du}") for n, v in zip(names, self.B)]
         name = type(self.model).__name__ if self.model is not None else "walker"
-        return html_table(f"Gait sensitivity of {name} to the slope", rows)
+        what = "the slope" if self.disturbance == "slope" else "floor height"
+        return html_table(f"Gait sensitivity of {name} to {what}", rows)
 
     @property
     def spectral_radius(self) -> float:
@@ -278,8 +373,8 @@ class GaitSensitivity:
         return [self.indicators.index(n) for n in indicators]
 
     def impulse_response(self, steps, indicators=None) -> np.ndarray:
-        """Indicator deviations of steps ``0 .. steps-1`` after one unit slope
-        disturbance of step 0, per rad: ``(steps, m)``; row 0 is ``D``, row ``k`` is
+        """Indicator deviations of steps ``0 .. steps-1`` after one unit disturbance of
+        step 0, per :attr:`unit`: ``(steps, m)``; row 0 is ``D``, row ``k`` is
         ``C A^(k-1) B``."""
         if not (isinstance(steps, (int, np.integer)) and steps >= 1):
             raise ValueError(f"steps must be an integer >= 1, got {steps!r}")
@@ -293,27 +388,30 @@ class GaitSensitivity:
         return out
 
     def gramian(self) -> np.ndarray:
-        """``W = sum_j A^j B B' A'^j`` (the stationary state covariance per rad^2 of
-        slope variance); raises ``ValueError`` for an unstable gait (infinite sum)."""
+        """``W = sum_j A^j B B' A'^j`` (the stationary state covariance per unit of
+        disturbance variance, :attr:`unit` squared); raises ``ValueError`` for an
+        unstable gait (infinite sum)."""
         from scipy.linalg import solve_discrete_lyapunov
 
         if not self.spectral_radius < 1.0:
             raise ValueError(f"the gait is not stable (spectral radius {self.spectral_radius:.6g} "
-                             ">= 1): its response to slope disturbances does not decay")
+                             f">= 1): its response to {self.disturbance} disturbances does not decay")
         return solve_discrete_lyapunov(self.A, np.outer(self.B, self.B))
 
     def norm(self, indicators=None) -> float:
         """The gait sensitivity norm (Hobbelen and Wisse 2007) for ``indicators`` (all
-        by default): ``sqrt(|D|^2 + trace(C W C'))``, in indicator units per rad."""
+        by default): ``sqrt(|D|^2 + trace(C W C'))``, in indicator units per
+        :attr:`unit`."""
         rows = self._rows(indicators)
         C, D = self.C[rows], self.D[rows]
         return float(math.sqrt(D @ D + np.trace(C @ self.gramian() @ C.T)))
 
     def stationary_std(self, sigma) -> dict:
-        """Standard deviations of the indicators and the state under independent slope
-        noise of standard deviation ``sigma`` (rad), to first order in ``sigma``."""
+        """Standard deviations of the indicators and the state under independent
+        disturbances (slopes or floor heights) of standard deviation ``sigma``
+        (:attr:`unit`), to first order in ``sigma``."""
         if not (isinstance(sigma, (int, float, np.floating)) and sigma >= 0):
-            raise ValueError(f"sigma must be a number >= 0 rad, got {sigma!r}")
+            raise ValueError(f"sigma must be a number >= 0 {self.unit}, got {sigma!r}")
         W = self.gramian()
         var_g = np.einsum("ij,jk,ik->i", self.C, W, self.C) + self.D ** 2
         names = tuple(self.indicators)
@@ -323,18 +421,28 @@ class GaitSensitivity:
         return out
 
 
-def gait_sensitivity(model, cycle, *, indicators=INDICATORS, tol=None, method="DOP853",
-                     backend="scipy", step=None) -> GaitSensitivity:
+DISTURBANCES = ("slope", "height")
+
+
+def gait_sensitivity(model, cycle, *, indicators=INDICATORS, disturbance="slope", tol=None,
+                     method="DOP853", backend="scipy", step=None) -> GaitSensitivity:
     """Linearize the terrain step map ``F`` at a period-one gait ``cycle``.
 
     ``A``, ``B`` and the step-time and step-length rows of ``C`` and ``D`` are central
-    differences of ``F`` in the start state and in the ramp's slope, with step
+    differences of ``F`` in the start state and in the disturbance, with step
     ``step * max(1, |entry|)`` (``step`` defaults to ``tol.fd_step = sqrt(rtol)``,
     the library's rule for step-map Jacobians: about ``sqrt(rtol)`` relative error).
     A state component as an indicator is the step's start state (``C`` row of the
-    identity, ``D = 0``).
+    identity, ``D = 0``).  ``disturbance`` is ``"slope"`` (the ramp's slope, rad) or
+    ``"height"`` (a floor step, model length units; Hobbelen and Wisse 2007; needs
+    ``backend="scipy"``, whose guards can land on offset ground).
     """
     _check_model(model)
+    if disturbance not in DISTURBANCES:
+        raise ValueError(f"disturbance must be one of {DISTURBANCES}, got {disturbance!r}")
+    if disturbance == "height" and backend == "fast":
+        raise ValueError("disturbance='height' needs backend='scipy': the compiled guards land every "
+                         "footfall on the ramp's line")
     if getattr(cycle, "period", 1) != 1:
         raise ValueError(f"gait_sensitivity needs a period-one gait, got period {cycle.period}")
     if hasattr(cycle, "success") and not cycle.success:
@@ -357,7 +465,8 @@ def gait_sensitivity(model, cycle, *, indicators=INDICATORS, tol=None, method="D
                              f"{res:.3g}); pass a LimitCycle or its state")
 
     def outputs(u):
-        r = terrain_step(model, u[:n], u[n], tol=tol, method=method, backend=backend)
+        d = {"dgamma": u[n]} if disturbance == "slope" else {"height": u[n]}
+        r = terrain_step(model, u[:n], **d, tol=tol, method=method, backend=backend)
         if not r.success:
             raise ValueError(f"gait_sensitivity: a perturbed step did not complete ({r.message}); "
                              "use a smaller step")
@@ -366,12 +475,13 @@ def gait_sensitivity(model, cycle, *, indicators=INDICATORS, tol=None, method="D
     J = fd_jacobian(outputs, np.append(s, 0.0), step=tol.fd_step if step is None else step)
     full = np.vstack([J[n:], np.hstack([np.eye(n), np.zeros((n, 1))])])
     return GaitSensitivity(s, J[:n, :n], J[:n, n], full[rows, :n], full[rows, n],
-                           tuple(indicators), model)
+                           tuple(indicators), model, disturbance)
 
 
 def gait_sensitivity_norm(model, cycle, *, indicators=INDICATORS, **kwargs) -> float:
     """Hobbelen and Wisse's (2007) gait sensitivity norm of ``cycle`` for slope
-    disturbances (indicator units per rad): :meth:`GaitSensitivity.norm`."""
+    disturbances (indicator units per rad) or, with ``disturbance="height"``, floor
+    height variations (per length unit): :meth:`GaitSensitivity.norm`."""
     return gait_sensitivity(model, cycle, indicators=indicators, **kwargs).norm()
 
 
@@ -381,7 +491,8 @@ class FirstPassage:
 
     Walker ``i`` walks on slopes ``gamma + sigma * z`` with ``z`` the standard normal
     stream of ``numpy.random.default_rng([seed, i])``, one draw per step, so a walk
-    is reproducible from ``(seed, i)`` alone, on either backend.
+    is reproducible from ``(seed, i)`` alone, on either backend; with floor steps, on
+    heights ``height_sigma * z'`` from the stream ``default_rng([seed, i, 1])``.
 
     Attributes
     ----------
@@ -396,6 +507,8 @@ class FirstPassage:
         The message of the step that ended the walk (empty for survivors).
     sigma : float
         Slope standard deviation (of ``terrain`` when given), rad.
+    height_sigma : float
+        Floor-step standard deviation, model length units (0: ramps only).
     gamma : float
         The walker's nominal slope ``model.gamma``, rad: the ramps are ``gamma`` plus
         the drawn deviations (whose mean is 0 for Gaussian slopes, ``terrain.mean``
@@ -418,6 +531,8 @@ class FirstPassage:
     model: object = field(default=None, repr=False, compare=False)
     #: The DiscreteSlopes walked on; None for Gaussian slopes of ``sigma``.
     terrain: object = None
+    #: Standard deviation of the floor steps, model length units (0: ramps only).
+    height_sigma: float = 0.0
 
     def __post_init__(self):
         # Statuses and messages are strings of any length (a loaded file gives <U arrays).
@@ -436,8 +551,15 @@ class FirstPassage:
 
     def _ground(self):
         if self.terrain is None:
-            return f"sigma={self.sigma:.6g} rad"
-        return f"terrain={len(self.terrain.deviations)} ramps (std {self.sigma:.6g} rad)"
+            text = f"sigma={self.sigma:.6g} rad"
+        else:
+            text = f"terrain={len(self.terrain.deviations)} ramps (std {self.sigma:.6g} rad)"
+        if self.height_sigma:
+            from .._display import units_of
+
+            unit = units_of(self.model)[1] if self.model is not None else "length units"
+            text += f", floor steps std {self.height_sigma:.6g} {unit}"
+        return text
 
     def _repr_html_(self):
         from .._display import html_table
@@ -576,10 +698,11 @@ def _check_count(name, v, low=1):
         raise ValueError(f"{name} must be an integer >= {low}, got {v!r}")
 
 
-def first_passage(model, start, *, sigma=None, terrain=None, walkers=100, max_steps=1000, seed=0,
-                  backend="scipy", tol=None, method="DOP853", workers=2) -> FirstPassage:
-    """Walk ``walkers`` walkers from ``start`` on independent random slopes until they
-    fall or complete ``max_steps`` steps.
+def first_passage(model, start, *, sigma=None, terrain=None, height_sigma=0.0, walkers=100,
+                  max_steps=1000, seed=0, backend="scipy", tol=None, method="DOP853",
+                  workers=2) -> FirstPassage:
+    """Walk ``walkers`` walkers from ``start`` on independent random slopes (and floor
+    steps) until they fall or complete ``max_steps`` steps.
 
     Parameters
     ----------
@@ -592,6 +715,13 @@ def first_passage(model, start, *, sigma=None, terrain=None, walkers=100, max_st
     terrain : DiscreteSlopes
         Instead of ``sigma``: slopes drawn from a discrete distribution (one uniform
         number per step and walker).
+    height_sigma : float
+        Standard deviation of each step's floor step (:func:`terrain_step`'s
+        ``height``: vertical, model length units), Gaussian, independent of the slopes
+        and drawn from the walk's own stream ``default_rng([seed, i, 1])``, so adding
+        floor steps leaves the slopes of every walk unchanged.  With floor steps alone
+        (no ``sigma`` or ``terrain``) the ramps are the nominal slope.  Nonzero needs
+        ``backend="scipy"``.
     walkers, max_steps, seed : int
     backend : {"scipy", "fast"}
         ``"fast"`` runs every step of all walks still going as one compiled batch
@@ -604,8 +734,19 @@ def first_passage(model, start, *, sigma=None, terrain=None, walkers=100, max_st
         Interrupting the run (Ctrl-C) returns the walks so far, ``interrupted=True``.
     """
     _check_model(model)
+    if isinstance(height_sigma, bool) or not isinstance(height_sigma, (int, float, np.integer, np.floating)) \
+            or not (math.isfinite(height_sigma) and height_sigma >= 0):
+        raise ValueError(f"height_sigma must be a finite number >= 0 (floor step standard deviation, "
+                         f"model length units), got {height_sigma!r}")
+    height_sigma = float(height_sigma)
+    if height_sigma and backend == "fast":
+        raise ValueError("height_sigma > 0 (floor steps) needs backend='scipy': the compiled guards "
+                         "land every footfall on the ramp's line")
+    if sigma is None and terrain is None and height_sigma:
+        sigma = 0.0  # floor steps on the nominal slope
     if (sigma is None) == (terrain is None):
-        raise ValueError("give exactly one of sigma (Gaussian slopes) and terrain (DiscreteSlopes)")
+        raise ValueError("give exactly one of sigma (Gaussian slopes) and terrain (DiscreteSlopes), "
+                         "or floor steps alone (height_sigma > 0)")
     if terrain is not None:
         if not isinstance(terrain, DiscreteSlopes):
             raise ValueError(f"terrain must be a DiscreteSlopes, got {type(terrain).__name__}")
@@ -641,8 +782,10 @@ def first_passage(model, start, *, sigma=None, terrain=None, walkers=100, max_st
     reasons = np.full(walkers, "", dtype=object)
     alive = np.ones(walkers, dtype=bool)
     rngs = [np.random.default_rng([seed, i]) for i in range(walkers)]
+    height_rngs = [np.random.default_rng([seed, i, 1]) for i in range(walkers)] if height_sigma else None
     block = min(max_steps, 256)
     devs = np.empty((walkers, block))  # each walk's next ramp deviations, drawn by block
+    heights = np.zeros((walkers, block))  # and its floor steps
     interrupted = False
 
     def end(i, r, k):
@@ -657,6 +800,8 @@ def first_passage(model, start, *, sigma=None, terrain=None, walkers=100, max_st
             if k % block == 0:  # the next draws of each walk still going
                 for i in rows:
                     devs[i] = draw(rngs[i], block)
+                    if height_rngs is not None:
+                        heights[i] = height_sigma * height_rngs[i].standard_normal(block)
             d = devs[rows, k % block]
             if backend == "fast":
                 X = S[rows].copy()
@@ -672,8 +817,8 @@ def first_passage(model, start, *, sigma=None, terrain=None, walkers=100, max_st
                 for i, di in zip(rows[~ok], d[~ok]):  # replayed for the message
                     end(i, terrain_step(model, S[i], di, tol=tol, backend="fast"), k)
             else:
-                for i, di in zip(rows, d):
-                    r = terrain_step(model, S[i], di, tol=tol, method=method)
+                for i, di, hi in zip(rows, d, heights[rows, k % block]):
+                    r = terrain_step(model, S[i], di, height=hi, tol=tol, method=method)
                     if r.success:
                         S[i] = r.state
                         steps[i] += 1
@@ -683,4 +828,4 @@ def first_passage(model, start, *, sigma=None, terrain=None, walkers=100, max_st
         interrupted = True
         status[alive & (steps < max_steps)] = "interrupted"
     return FirstPassage(steps, status, reasons, float(sigma), float(model.gamma), int(max_steps),
-                        int(seed), interrupted, model, terrain)
+                        int(seed), interrupted, model, terrain, height_sigma)

@@ -12,7 +12,7 @@ import numpy as np
 
 from ..hybrid import Guard, HybridSystem, Phase, ResetResult, Section, Transition
 from ..hybrid.impacts import plastic_impact, plastic_impact_jacobian
-from .base import Walker
+from .base import Walker, landing_guard
 
 STATE = ("th_st", "th_sw", "dth_st", "dth_sw")
 
@@ -31,6 +31,17 @@ def heel_strike_guard():
     """
     return Guard("heel_strike", lambda t, x: x[0] + x[1], direction=-1,
                  armed=lambda t, x: x[1] - x[0] > 0.0, reason="heel strike")
+
+
+def footfall_guard(gen, p, ground=0.0):
+    """The heel-strike guard on ground ``ground`` above the slope line (along its
+    normal, leg-length units of ``gen``): :func:`heel_strike_guard` at 0, else a
+    :func:`~hybridgait.models.base.landing_guard` on the generated swing-foot position."""
+    if ground == 0:
+        return heel_strike_guard()
+    i = 2 * gen.POINTS.index("swing_foot")
+    foot = lambda x: gen.points([float(x[0]), float(x[1])], p)[i:i + 2]  # noqa: E731
+    return landing_guard("heel_strike", foot, ground, "heel strike on offset ground")
 
 
 def fall_guards():
@@ -129,6 +140,7 @@ class PointFootWalker(Walker):
 
     _gen = None
     slope_powered = True
+    offset_ground = True
     state_names = STATE
     slope_angles = ("th_st", "th_sw")
     #: Segments drawn by stick-figure plots and animations (pairs of point names).
@@ -155,11 +167,11 @@ class PointFootWalker(Walker):
         """Raise ``ValueError`` for a start state below the ground (:func:`validate_state`)."""
         validate_state(self, x, name)
 
-    def _build_hybrid(self):
+    def _build_hybrid(self, ground=0.0):
         gen, p = self._gen, self.p
         rhs = lambda t, x: gen.rhs(t, x.tolist(), p)  # noqa: E731
         jac = lambda t, x: gen.rhs_jacobian(t, x.tolist(), p)  # noqa: E731
-        swing = Phase("swing", STATE, rhs, guards=(heel_strike_guard(),) + fall_guards(),
+        swing = Phase("swing", STATE, rhs, guards=(footfall_guard(gen, p, ground),) + fall_guards(),
                       jacobian=jac)
         heel = Transition("swing", "heel_strike", "swing", lambda t, x: self.heel_strike(x),
                           ends_step=True, reset_jacobian=lambda t, x: self.heel_strike_jacobian(x))

@@ -205,11 +205,11 @@ class AsymmetricCompassGait(_legs.PointFootWalker):
         w = math.sqrt(self.g / self.l)
         return np.array([0.271, -0.271, -0.3488 * w, -0.1205 * w])
 
-    def _build_hybrid(self):
-        guards = (_legs.heel_strike_guard(),) + _legs.fall_guards()
+    def _build_hybrid(self, ground=0.0):
         phases, transitions = {}, []
         for leg, name in zip((1, 2), PHASES):
             p = self.p_stance(leg)
+            guards = (_legs.footfall_guard(gen, p, ground),) + _legs.fall_guards()
             phases[name] = Phase(name, _legs.STATE, (lambda t, x, p=p: gen.rhs(t, x.tolist(), p)),
                                  guards=guards,
                                  jacobian=(lambda t, x, p=p: gen.rhs_jacobian(t, x.tolist(), p)))

@@ -7,7 +7,10 @@ from functools import cached_property
 
 import numpy as np
 
-__all__ = ["Walker", "check_positive", "check_nonnegative", "check_slope", "check_finite"]
+from ..hybrid.model import Guard
+
+__all__ = ["Walker", "check_positive", "check_nonnegative", "check_slope", "check_finite",
+           "landing_guard"]
 
 
 def check_finite(name, value):
@@ -35,6 +38,18 @@ def check_slope(name, value):
         raise ValueError(f"{name} must be in (-pi/2, pi/2) rad, got {value!r}")
 
 
+def landing_guard(name, foot, ground, reason, kind="transition"):
+    """A footfall on ground ``ground`` above the slope line (along its normal, model
+    length units): ``foot(x) -> (x_f, y_f)``, the foot's position in the slope frame
+    with the stance foot at the origin, falls through ``y_f = ground`` in front of the
+    stance foot (``x_f > 0``; behind it the crossing is scuffing, ignored as on the
+    slope).  At ``ground = 0`` the models use their factored heel-strike guards instead
+    (exactly zero right after an impact); offset, this guard is not zero there.
+    """
+    return Guard(name, lambda t, x: foot(x)[1] - ground, direction=-1, kind=kind,
+                 armed=lambda t, x: foot(x)[0] > 0.0, reason=reason)
+
+
 class Walker:
     """Mixin for frozen parameter dataclasses that describe a walker.
 
@@ -55,6 +70,9 @@ class Walker:
     #: continuation stops there).  Ramps of any slope remain valid for single steps
     #: (terrain).
     slope_powered: bool = False
+    #: :meth:`hybrid_on_ground` can move the landing ground off the slope line (the
+    #: model's ``_build_hybrid`` takes ``ground``).
+    offset_ground: bool = False
     time_unit = "s"
     length_unit = "m"
     #: Units of :meth:`energy_terms` and of :attr:`weight` (normalized walkers override).
@@ -117,6 +135,27 @@ class Walker:
         if controller is not None or disturbances:
             raise ValueError(f"{type(self).__name__} is passive: it takes no controller or disturbances")
         return self.hybrid
+
+    def hybrid_on_ground(self, ground):
+        """The passive hybrid system of a step whose swing foot lands on ground
+        ``ground`` above the slope line through the stance foot (measured along the
+        slope normal, model length units; negative: a step down).
+
+        ``ground = 0`` is :attr:`hybrid` itself.  Otherwise the footfall guards fire
+        when the swing foot, in front of the stance foot, comes down through the
+        offset ground (:func:`landing_guard`); everything else (the dynamics, the
+        impact map, the falls) is unchanged, the ground is treated as a flat level
+        whose edge is never touched.  Used by the terrain analysis
+        (:func:`~hybridgait.analysis.terrain_step` with ``height``); raises
+        ``ValueError`` for a model whose footfalls cannot be offset.
+        """
+        check_finite("ground", ground)
+        if ground == 0:
+            return self.hybrid
+        if not self.offset_ground:
+            raise ValueError(f"{type(self).__name__} cannot land on offset ground (floor heights "
+                             "need a passive slope walker)")
+        return self._build_hybrid(ground=float(ground))
 
     @property
     def max_step_time(self) -> float:

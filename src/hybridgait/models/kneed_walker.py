@@ -28,7 +28,7 @@ from ..hybrid import Guard, HybridSystem, Phase, ResetResult, Section, Transitio
 from ..hybrid.impacts import plastic_impact, plastic_impact_jacobian
 from . import _kneed_paper
 from ._generated import kneed_walker as gen
-from .base import Walker, check_nonnegative, check_positive, check_slope
+from .base import Walker, check_nonnegative, check_positive, check_slope, landing_guard
 
 __all__ = ["KneedWalker", "PhysicalGait", "gait_branch", "relabel", "STATE", "LOCKED_STATE"]
 
@@ -191,6 +191,7 @@ class KneedWalker(Walker):
     length_fields = ("a1",)
     links = (("stance_foot", "hip"), ("hip", "swing_knee"), ("swing_knee", "swing_foot"))
     slope_powered = True
+    offset_ground = True
     time_unit = "sqrt(a1/g)"
     length_unit = "a1"
     energy_unit = "m1 g a1"
@@ -550,7 +551,7 @@ class KneedWalker(Walker):
                   reason="fell forward (stance leg past horizontal)"),
         )
 
-    def _build_hybrid(self):
+    def _build_hybrid(self, ground=0.0):
         p = self.p
         un_rhs, lo_rhs = self._f("unlocked_rhs"), self._f("locked_rhs")
         un_jac, lo_jac = self._f("unlocked_rhs_jacobian"), self._f("locked_rhs_jacobian")
@@ -578,9 +579,14 @@ class KneedWalker(Walker):
         # has locked is not a heel strike of this model (heel strike comes after knee
         # strike); behind the stance foot it is foot scuffing, which the point-foot model
         # ignores (McGeer 1990).  At step start the foot is on the ground behind: unarmed.
-        early = Guard("early_heel_strike", lambda t, x: points(x[:3].tolist(), p)[7], direction=-1,
-                      kind="invalid", armed=lambda t, x: points(x[:3].tolist(), p)[6] > 0.0,
-                      reason="swing foot hits the ground in front of the stance foot before knee strike")
+        early_reason = "swing foot hits the ground in front of the stance foot before knee strike"
+        if ground == 0:
+            early = Guard("early_heel_strike", lambda t, x: points(x[:3].tolist(), p)[7], direction=-1,
+                          kind="invalid", armed=lambda t, x: points(x[:3].tolist(), p)[6] > 0.0,
+                          reason=early_reason)
+        else:  # the same guard on the offset ground (Walker.hybrid_on_ground)
+            early = landing_guard("early_heel_strike", lambda x: points(x[:3].tolist(), p)[6:8],
+                                  ground, early_reason, kind="invalid")
         un_lift = Guard("stance_lift_off", un_normal, direction=-1, kind="invalid",
                         reason="stance foot normal force vanishes (the foot would lift off)")
         # Heel strike with the knee locked: the foot height is
@@ -588,8 +594,12 @@ class KneedWalker(Walker):
         # th2 - th1 vanishes when the swing leg passes the stance leg (mid-stance), the
         # factor in th1 + th2 is the heel strike.  Guarding th1 + th2, armed only with the
         # foot in front (th2 > th1), is scuff-safe by construction.
-        heel = Guard("heel_strike", lambda t, x: x[0] + x[1], direction=-1,
-                     armed=lambda t, x: x[1] - x[0] > 0.0, reason="heel strike")
+        if ground == 0:
+            heel = Guard("heel_strike", lambda t, x: x[0] + x[1], direction=-1,
+                         armed=lambda t, x: x[1] - x[0] > 0.0, reason="heel strike")
+        else:  # locked layout (th1, th2, ...): the swing knee angle th3 is th2
+            heel = landing_guard("heel_strike", lambda x: points([x[0], x[1], x[1]], p)[6:8], ground,
+                                 "heel strike on offset ground")
         unlock = Guard("knee_unlock", lo_torque, direction=+1, kind="invalid",
                        reason="knee unlocks (the knee-stop torque changes sign)")
         lo_lift = Guard("stance_lift_off", lo_normal, direction=-1, kind="invalid",

@@ -9,7 +9,7 @@ import numpy as np
 from ..hybrid import Guard, HybridSystem, Phase, ResetResult, Section, Transition
 from ..hybrid.impacts import plastic_impact, plastic_impact_jacobian
 from ._generated import rimless_wheel as gen
-from .base import Walker, check_nonnegative, check_positive, check_slope
+from .base import Walker, check_nonnegative, check_positive, check_slope, landing_guard
 
 __all__ = ["RimlessWheel"]
 
@@ -48,6 +48,7 @@ class RimlessWheel(Walker):
     state_names = ("th", "dth")
     slope_angles = ("th",)
     slope_powered = True
+    offset_ground = True
     length_fields = ("l",)
     links = (("stance_foot", "hub"), ("hub", "front_foot"))
 
@@ -149,12 +150,17 @@ class RimlessWheel(Walker):
             raise ValueError(f"{name}: at th = alpha the rear spoke touches the slope; dth must be "
                              f"<= 0 (rolling forward), got {float(x[1])!r} rad/s")
 
-    def _build_hybrid(self):
+    def _build_hybrid(self, ground=0.0):
         p, a = self.p, self.alpha
         rhs = lambda t, x: gen.rhs(t, x.tolist(), p)  # noqa: E731
         # The front spoke's tip meets the slope when th = -alpha; right after an impact
         # th = +alpha, far from the guard, so the default arming rule suffices.
-        strike = Guard("heel_strike", lambda t, x: x[0] + a, direction=-1, reason="spoke strike")
+        if ground == 0:
+            strike = Guard("heel_strike", lambda t, x: x[0] + a, direction=-1, reason="spoke strike")
+        else:  # the front spoke's tip on the offset ground (Walker.hybrid_on_ground)
+            i = 2 * gen.POINTS.index("front_foot")
+            strike = landing_guard("heel_strike", lambda x: gen.points([float(x[0])], p)[i:i + 2],
+                                   ground, "spoke strike on offset ground")
         back = Guard("fall_backward", lambda t, x: x[1], direction=+1, kind="fall",
                      reason="rolled back (not enough energy to pass over the spoke)")
         # Rolling backward (dth > 0), the rear spoke (at th - 2 alpha) meets the slope at
