@@ -153,10 +153,6 @@ def test_floor_steps_reject_bad_input(compass, compass_cycle):
         walk_terrain(compass, compass_cycle, heights=[0.0, math.nan])
     with pytest.raises(ValueError, match="give slopes"):
         walk_terrain(compass, compass_cycle)
-    with pytest.raises(ValueError, match="needs backend='scipy'"):
-        terrain_step(compass, compass_cycle.state, height=0.01, backend="fast")
-    with pytest.raises(ValueError, match="needs backend='scipy'"):
-        gait_sensitivity(compass, compass_cycle, disturbance="height", backend="fast")
     with pytest.raises(ValueError, match="disturbance must be one of"):
         gait_sensitivity(compass, compass_cycle, disturbance="push")
     with pytest.raises(ValueError, match="ground must be finite"):
@@ -259,7 +255,58 @@ def test_first_passage_floor_steps_reject_bad_input(compass, compass_cycle):
     for bad in (-0.01, math.nan, "0.01", True):
         with pytest.raises(ValueError, match="height_sigma must be a finite number >= 0"):
             first_passage(compass, compass_cycle, height_sigma=bad, walkers=1, max_steps=1)
-    with pytest.raises(ValueError, match="needs backend='scipy'"):
-        first_passage(compass, compass_cycle, height_sigma=0.01, backend="fast", walkers=1, max_steps=1)
     with pytest.raises(ValueError, match="or floor steps alone"):
         first_passage(compass, compass_cycle, walkers=1, max_steps=1)
+
+
+# -- the compiled backend ---------------------------------------------------------------
+def _needs_fast():
+    fast = pytest.importorskip("hybridgait.fast")
+    if not fast.available():
+        pytest.skip("needs the fast extra")
+    return fast
+
+
+@pytest.mark.parametrize("h", [-0.01, 0.003])
+def test_backends_land_alike_on_floor_steps(gait, h):
+    # The compiled guards compute the same foot height (L (cos th_st - cos th_sw), the
+    # rimless wheel's 2 l sin(alpha) sin(th + alpha), the kneed walker's generated
+    # points) and are located by the same Brent search: the same algorithm, so the
+    # backends agree far below the integration tolerance.
+    _needs_fast()
+    m, cycle = gait
+    h = h * getattr(m, "leg_length", getattr(m, "l", 1.0))
+    ref = terrain_step(m, cycle.state, 0.002, height=h)
+    fst = terrain_step(m, cycle.state, 0.002, height=h, backend="fast")
+    assert ref.success and fst.success, (ref.message, fst.message)
+    np.testing.assert_allclose(fst.state, ref.state, rtol=0, atol=1e-12)
+    assert abs(fst.step_time - ref.step_time) < 1e-12
+    assert fst.step_length == pytest.approx(ref.step_length, abs=1e-12)
+    if isinstance(m, hg.CompassGait):
+        a = gait_sensitivity(m, cycle, disturbance="height")
+        b = gait_sensitivity(m, cycle, disturbance="height", backend="fast")
+        np.testing.assert_allclose(b.B, a.B, rtol=0, atol=1e-6)
+        assert b.norm() == pytest.approx(a.norm(), rel=1e-7)
+
+
+def test_first_passage_on_floor_steps_backends_agree(compass, compass_cycle):
+    _needs_fast()
+    kw = dict(sigma=0.002, height_sigma=0.002, walkers=6, max_steps=60, seed=3)
+    ref = first_passage(compass, compass_cycle, **kw)
+    fst = first_passage(compass, compass_cycle, backend="fast", **kw)
+    assert ref.failures >= 2
+    np.testing.assert_array_equal(ref.steps, fst.steps)
+    np.testing.assert_array_equal(ref.status, fst.status)
+    assert [r.split(" at t")[0] for r in ref.reasons] == [r.split(" at t")[0] for r in fst.reasons]
+
+
+def test_compiled_floor_steps_refuse_what_cannot_land(compass, compass_cycle):
+    fast = _needs_fast()
+    from hybridgait.control import TwistingWalkingController
+
+    robot = hg.Biped7()
+    with pytest.raises(ValueError, match="cannot land on offset ground"):
+        fast.step_map_fast(robot, robot.default_guess(), controller=TwistingWalkingController(robot),
+                           ground=0.01)
+    with pytest.raises(ValueError, match="ground must be finite"):
+        fast.step_map_fast(compass, compass_cycle.state, ground=math.nan)

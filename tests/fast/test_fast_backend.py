@@ -185,15 +185,22 @@ def test_a_slope_column_builds_the_rows_with_params_builds(name):
     # A column of slopes (random terrain) fills the slope's entry of the parameter
     # vector directly instead of one with_params per row: the rows must be exactly
     # with_params', and a slope out of range must still be refused.
-    from hybridgait.fast._api import _param_rows
+    from hybridgait.fast._api import _param_rows, kernel_params
 
     model = MODELS[name]
-    base = np.asarray(model.p, float)
+    base = kernel_params(model)
     slopes = model.gamma + 0.01 * np.random.default_rng(1).standard_normal(40)
     np.testing.assert_array_equal(_param_rows(model, base, {"gamma": slopes}, 40),
-                                  np.array([model.with_params(gamma=g).p for g in slopes], float))
+                                  np.array([kernel_params(model.with_params(gamma=g)) for g in slopes]))
     with pytest.raises(ValueError, match="gamma must be in"):
         _param_rows(model, base, {"gamma": np.append(slopes, 1.7)}, 41)
+    # A column of landing levels fills the vector's last entry (kernel_params' layout).
+    levels = np.linspace(-0.01, 0.01, 40)
+    np.testing.assert_array_equal(_param_rows(model, base, {"gamma": slopes, "ground": levels}, 40),
+                                  np.array([kernel_params(model.with_params(gamma=g), h)
+                                            for g, h in zip(slopes, levels)]))
+    with pytest.raises(ValueError, match="ground'\\] must be finite"):
+        _param_rows(model, base, {"ground": np.append(levels[:-1], np.nan)}, 40)
 
 
 def test_streamed_batch_yields_in_order_and_reports_falls():

@@ -22,8 +22,7 @@ Floor steps
     (:meth:`~hybridgait.models.base.Walker.hybrid_on_ground`).  Ramps translate
     without changing any angle, so ``s_{k+1} = F(s_k, d_k, h_k)`` with the landing
     guard moved by ``h_k cos(gamma_k)`` along the ramp's normal; a stride map lands
-    both its footfalls on a step of ``h_k``.  Nonzero heights run on the reference
-    path only.
+    both its footfalls on a step of ``h_k``.  Both backends.
 
 Frame
     States are given relative to the walker's *nominal* slope ``model.gamma``:
@@ -123,16 +122,12 @@ class _OnGround:
         self.step_length = model.step_length
 
 
-def check_height(height, backend="scipy", name="height") -> float:
-    """``height`` as a float: a finite real number (model length units); a nonzero
-    one needs ``backend="scipy"`` (the compiled guards land on the slope line)."""
+def check_height(height, name="height") -> float:
+    """``height`` as a float: a finite real number (floor step, model length units)."""
     if isinstance(height, bool) or not isinstance(height, (int, float, np.integer, np.floating)) \
             or not math.isfinite(height):
         raise ValueError(f"{name} must be a finite real number (floor height, model length units), "
                          f"got {height!r}")
-    if height and backend == "fast":
-        raise ValueError(f"backend='fast' lands every footfall on the ramp's line: a nonzero {name} "
-                         "(floor step) needs backend='scipy'")
     return float(height)
 
 
@@ -144,20 +139,27 @@ def terrain_step(model, s, dgamma=0.0, *, height=0.0, tol=None, method="DOP853",
     ``s`` and the returned ``state`` are start-of-step states in the nominal slope's
     frame; ``step_length`` is measured along the ramp.  ``height`` is vertical (along
     gravity), in model length units, negative for a step down (default 0: no floor
-    step); a nonzero one needs ``backend="scipy"``.  A fall is a status, never an
-    exception; a ramp outside ``(-pi/2, pi/2)`` raises ``ValueError``.
+    step).  A fall is a status, never an exception; a ramp outside ``(-pi/2, pi/2)``
+    raises ``ValueError``.
     """
     _check_model(model)
-    h = check_height(height, backend)
+    h = check_height(height)
     m = model.with_params(gamma=model.gamma + float(dgamma)) if dgamma else model
-    if h:  # the ramp's line moved vertically by h is at h cos(gamma) along its normal
-        m = _OnGround(m, h * math.cos(m.gamma))
     # The start state is physical on the ramp it landed on (the walk's first state is
     # checked by walk_terrain / first_passage, later ones come from an impact); on the
     # new ramp the trailing foot lies below the ramp's extension behind the stance foot,
     # so the model's one-slope check does not apply (shape and finiteness still do).
-    r = step_map(m, model.on_ramp(s, dgamma), tol=tol, method=method, backend=backend,
-                 validate=False)
+    x = model.on_ramp(s, dgamma)
+    if not h:
+        r = step_map(m, x, tol=tol, method=method, backend=backend, validate=False)
+    elif backend == "fast":  # the ramp's line moved vertically by h is h cos(gamma) off it
+        check_options(backend, method)
+        from ..fast import step_map_fast
+
+        r = step_map_fast(m, x, tol=tol, validate=False, ground=h * math.cos(m.gamma))
+    else:
+        r = step_map(_OnGround(m, h * math.cos(m.gamma)), x, tol=tol, method=method,
+                     backend=backend, validate=False)
     if not r.success:
         return r
     return StepResult(True, r.status, r.message, model.on_ramp(r.state, -dgamma), r.step_time,
@@ -244,8 +246,7 @@ def walk_terrain(model, x0, slopes=None, *, heights=None, tol=None, method="DOP8
     deviations, unlike :class:`DiscreteSlopes`) and floor steps ``heights`` (the
     height of each step's landing ground above its ramp's extension, vertical, model
     length units, negative down; :func:`terrain_step`), stopping at the first step
-    that does not complete.  Either may be omitted: the nominal slope, no floor steps.
-    Nonzero heights need ``backend="scipy"``."""
+    that does not complete.  Either may be omitted: the nominal slope, no floor steps."""
     _check_model(model)
     _check_cycle_model(model, x0, "x0")
     s = check_state(model, getattr(x0, "state", x0), "x0")
@@ -260,8 +261,8 @@ def walk_terrain(model, x0, slopes=None, *, heights=None, tol=None, method="DOP8
     if h.size != g.size:
         raise ValueError(f"heights must have one value per step, as slopes: got {h.size} heights for "
                          f"{g.size} slopes")
-    for hk in h:  # finite, and on the reference path if nonzero
-        check_height(hk, backend, "heights")
+    for hk in h:
+        check_height(hk, "heights")
     states, times, lengths = [s], [], []
     status, message = "completed", f"{g.size} step(s) completed"
     for k, (gk, hk) in enumerate(zip(g, h)):
@@ -434,15 +435,11 @@ def gait_sensitivity(model, cycle, *, indicators=INDICATORS, disturbance="slope"
     the library's rule for step-map Jacobians: about ``sqrt(rtol)`` relative error).
     A state component as an indicator is the step's start state (``C`` row of the
     identity, ``D = 0``).  ``disturbance`` is ``"slope"`` (the ramp's slope, rad) or
-    ``"height"`` (a floor step, model length units; Hobbelen and Wisse 2007; needs
-    ``backend="scipy"``, whose guards can land on offset ground).
+    ``"height"`` (a floor step, model length units; Hobbelen and Wisse 2007).
     """
     _check_model(model)
     if disturbance not in DISTURBANCES:
         raise ValueError(f"disturbance must be one of {DISTURBANCES}, got {disturbance!r}")
-    if disturbance == "height" and backend == "fast":
-        raise ValueError("disturbance='height' needs backend='scipy': the compiled guards land every "
-                         "footfall on the ramp's line")
     if getattr(cycle, "period", 1) != 1:
         raise ValueError(f"gait_sensitivity needs a period-one gait, got period {cycle.period}")
     if hasattr(cycle, "success") and not cycle.success:
@@ -720,8 +717,7 @@ def first_passage(model, start, *, sigma=None, terrain=None, height_sigma=0.0, w
         ``height``: vertical, model length units), Gaussian, independent of the slopes
         and drawn from the walk's own stream ``default_rng([seed, i, 1])``, so adding
         floor steps leaves the slopes of every walk unchanged.  With floor steps alone
-        (no ``sigma`` or ``terrain``) the ramps are the nominal slope.  Nonzero needs
-        ``backend="scipy"``.
+        (no ``sigma`` or ``terrain``) the ramps are the nominal slope.
     walkers, max_steps, seed : int
     backend : {"scipy", "fast"}
         ``"fast"`` runs every step of all walks still going as one compiled batch
@@ -739,9 +735,6 @@ def first_passage(model, start, *, sigma=None, terrain=None, height_sigma=0.0, w
         raise ValueError(f"height_sigma must be a finite number >= 0 (floor step standard deviation, "
                          f"model length units), got {height_sigma!r}")
     height_sigma = float(height_sigma)
-    if height_sigma and backend == "fast":
-        raise ValueError("height_sigma > 0 (floor steps) needs backend='scipy': the compiled guards "
-                         "land every footfall on the ramp's line")
     if sigma is None and terrain is None and height_sigma:
         sigma = 0.0  # floor steps on the nominal slope
     if (sigma is None) == (terrain is None):
@@ -807,7 +800,10 @@ def first_passage(model, start, *, sigma=None, terrain=None, height_sigma=0.0, w
                 X = S[rows].copy()
                 X[:, idx] += d[:, None]
                 # One chunk per thread: the walks still going share the cores.
-                res = step_map_batch(model, X, params={"gamma": model.gamma + d}, tol=tol,
+                params = {"gamma": model.gamma + d}
+                if height_rngs is not None:  # floor steps: the landing levels, along each normal
+                    params["ground"] = heights[rows, k % block] * np.cos(params["gamma"])
+                res = step_map_batch(model, X, params=params, tol=tol,
                                      workers=workers, chunk=max(8, -(-rows.size // workers)))
                 ok = res.success
                 good = rows[ok]
@@ -815,7 +811,8 @@ def first_passage(model, start, *, sigma=None, terrain=None, height_sigma=0.0, w
                 S[np.ix_(good, idx)] -= d[ok, None]
                 steps[good] += 1
                 for i, di in zip(rows[~ok], d[~ok]):  # replayed for the message
-                    end(i, terrain_step(model, S[i], di, tol=tol, backend="fast"), k)
+                    end(i, terrain_step(model, S[i], di, height=heights[i, k % block], tol=tol,
+                                        backend="fast"), k)
             else:
                 for i, di, hi in zip(rows, d, heights[rows, k % block]):
                     r = terrain_step(model, S[i], di, height=hi, tol=tol, method=method)

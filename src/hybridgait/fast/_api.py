@@ -12,6 +12,7 @@ from ..analysis.step_map import StepResult, map_length
 from ..hybrid.simulate import _system, check_start_time, check_state, prepare_run, state_check
 from ..hybrid.tolerances import DEFAULT_TOLERANCES, resolve_tol
 from ..hybrid.trajectory import Impact, Trajectory
+from ..models.base import check_finite
 from ._registry import spec_for
 
 _STATUS = ("completed", "fell", "no_impact", "invalid", "failed")
@@ -182,7 +183,7 @@ def _bind(model, controller=None, disturbances=()) -> _Bound:
         raise ValueError(f"backend='fast' has no compiled controller or disturbances for "
                          f"{type(model).__name__}; use backend='scipy'")
     else:
-        p = np.asarray(model.p, dtype=float)
+        p = kernel_params(model)
         hs = model.hybrid
     names = tuple(hs.phases)
     guards = tuple(tuple(g.name for g in hs.phases[ph].guards) for ph in names)
@@ -228,6 +229,14 @@ def _bind(model, controller=None, disturbances=()) -> _Bound:
                   out_size=_HEAD + nk + (spec.impacts_per_step + 1) * (6 + 2 * nk + 8),
                   # The compiled check sees the initial phase's layout: only where it is the full one.
                   check=int(bool(mod.HAS_START_CHECK) and phase0.restrict is None))
+
+
+def kernel_params(model, ground=0.0) -> np.ndarray:
+    """The kernel parameter vector of a passive walker: ``model.p`` (the generated
+    modules' order), then the landing level ``ground`` of
+    :meth:`~hybridgait.models.base.Walker.hybrid_on_ground` (along the slope normal,
+    model length units; 0: the slope line, where the kernels use the factored guards)."""
+    return np.append(np.asarray(model.p, dtype=float), float(ground))
 
 
 def _tolv(tol, t0, limit):
@@ -421,17 +430,23 @@ def _tolv_cached(b, tol, t0):
     return v
 
 
-def step_map_fast(model, x, *, tol=None, method="DOP853", controller=None, t0=0.0, validate=True):
+def step_map_fast(model, x, *, tol=None, method="DOP853", controller=None, t0=0.0, validate=True,
+                  ground=0.0):
     """:func:`hybridgait.step_map` on the compiled backend, without building a Trajectory.
 
     Everything that depends on the model alone (initial phase, layout, limits, buffer
     sizes) is computed once per model in its binding (:func:`bind`); per call remain
-    the state check, one compiled call and the result objects.
+    the state check, one compiled call and the result objects.  ``ground``: the
+    footfall lands on the level ``ground`` above the slope line (the system of
+    :meth:`~hybridgait.models.base.Walker.hybrid_on_ground`, passive walkers only).
     """
     if method != "DOP853":
         _check_options(method, np.inf, controller, ())
     tol = resolve_tol(tol)
     b = bind(model, controller)
+    p = b.p
+    if ground:
+        p = _ground_params(model, b, ground)
     nf = b.nf
     x = np.asarray(x, dtype=float)
     # check_state's checks; it runs (and raises with its message) only when one fails.
@@ -450,12 +465,12 @@ def step_map_fast(model, x, *, tol=None, method="DOP853", controller=None, t0=0.
         xin = np.ascontiguousarray(xin)
     out = np.empty(b.out_size)
     tolv = _tolv_cached(b, tol, t0)
-    b.mod.run_packed(b.ptab, b.gtab, xin, b.p, b.ph0, 1, tolv, check, out)
+    b.mod.run_packed(b.ptab, b.gtab, xin, p, b.ph0, 1, tolv, check, out)
     if out[0] == _BAD_START:
         # The compiled validate_state failed: the model's own raises with its message.
         b.validate(x, "x0")
         # It passed (a disagreement at the last bit of a boundary): run unchecked.
-        b.mod.run_packed(b.ptab, b.gtab, xin, b.p, b.ph0, 1, tolv, 0, out)
+        b.mod.run_packed(b.ptab, b.gtab, xin, p, b.ph0, 1, tolv, 0, out)
     status, t_end, ph, done, k_imp, nfev, gi, code, step_length, _ = out[:_HEAD].tolist()
     status, k_imp, nfev = int(status), int(k_imp), int(nfev)
     impacts = _packed_impacts(b, out, min(k_imp, b.spec.impacts_per_step + 1))
@@ -470,6 +485,18 @@ def step_map_fast(model, x, *, tol=None, method="DOP853", controller=None, t0=0.
                    step_length=(step_length if step_length == step_length  # NaN: not compiled
                                 else map_length(b, impacts)),
                    impacts=impacts, nfev=nfev)
+
+
+def _ground_params(model, b, ground):
+    """The binding's parameter vector with the landing level ``ground``; ``ValueError``
+    for a model whose kernels have none (the closed-loop biped) or a bad value."""
+    if b.controller is not None or not getattr(model, "offset_ground", False):
+        raise ValueError(f"{type(model).__name__} cannot land on offset ground (floor heights "
+                         "need a passive slope walker)")
+    check_finite("ground", ground)
+    p = b.p.copy()
+    p[-1] = ground
+    return p
 
 
 def _frozen(cls, **fields):
@@ -571,7 +598,7 @@ def _slope_column(model, base, values):
     A column of the model's own slope needs no index: its rows are ``base``."""
     found = set()
     for v in {float(values.min()), float(values.max())}:
-        p = np.asarray(model.with_params(gamma=v).p, float)
+        p = kernel_params(model.with_params(gamma=v), base[-1])
         diff = np.flatnonzero(p != base)
         if diff.size > 1 or (diff.size == 1 and p[diff[0]] != v):
             return None
@@ -580,9 +607,19 @@ def _slope_column(model, base, values):
 
 
 def _param_rows(model, base, params, N):
-    """Kernel parameter rows: ``base`` (the binding's vector) or ``model.with_params``."""
+    """Kernel parameter rows: ``base`` (the binding's vector) or ``model.with_params``,
+    with a ``"ground"`` column (the landing level, :func:`kernel_params`) in the last
+    entry."""
     if params is None:
         return np.broadcast_to(base, (N, base.size))
+    if "ground" in params:
+        params = dict(params)
+        ground = np.broadcast_to(np.asarray(params.pop("ground"), float), (N,))
+        if not np.all(np.isfinite(ground)):
+            raise ValueError("params['ground'] must be finite (landing levels, model length units)")
+        rows = np.array(_param_rows(model, base, params or None, N))
+        rows[:, -1] = ground
+        return rows
     names = list(params)
     cols = {k: np.broadcast_to(np.asarray(v, float), (N,)) for k, v in params.items()}
     if names == ["gamma"] and N > 8 and np.all(np.isfinite(cols["gamma"])):
@@ -600,7 +637,7 @@ def _param_rows(model, base, params, N):
         key = tuple(float(cols[c][k]) for c in names)
         row = seen.get(key)
         if row is None:
-            row = seen[key] = model.with_params(**dict(zip(names, key))).p
+            row = seen[key] = kernel_params(model.with_params(**dict(zip(names, key))), base[-1])
         rows[k] = row
     return rows
 
@@ -681,7 +718,9 @@ def step_map_batch(model, states, *, params=None, steps=1, keep=1, tol=None, chu
     states : array_like, shape (N, n)
         Full-layout start-of-step states.
     params : dict of str -> array_like (N,) or scalar, optional
-        Per-row parameter values (``model.with_params(**row)``), e.g. ``{"gamma": slopes}``.
+        Per-row parameter values (``model.with_params(**row)``), e.g. ``{"gamma": slopes}``;
+        the key ``"ground"`` sets each row's landing level instead (along the slope
+        normal, model length units: :meth:`~hybridgait.models.base.Walker.hybrid_on_ground`).
     steps : int
         Step maps per row (a bifurcation diagram iterates: ``steps=200, keep=100``).
     keep : int

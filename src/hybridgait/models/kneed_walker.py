@@ -413,14 +413,16 @@ class KneedWalker(Walker):
         return float(f[5] - f[4])
 
     # -- impacts ------------------------------------------------------------------------
-    def knee_strike(self, x_minus) -> ResetResult:
+    def knee_strike(self, x_minus, ground=0.0) -> ResetResult:
         """Plastic impact that locks the knee (unlocked state -> locked state).
 
         The KKT system on the floating-base model keeps the stance foot on the ground
         and ``th3 - th2 = 0``; the impulse is ``(F_t, F_n)`` at the stance foot and the
         knee-stop impulse on the shank.  Invalid if the stance foot would be pulled,
         if the knee does not stay locked afterwards, or if the knee locks with the swing
-        foot already below the ground (the gait beyond the chaotic band).
+        foot already below the ground (the gait beyond the chaotic band): in front of
+        the stance foot the ground is ``ground`` above the slope line (a floor step,
+        :meth:`~hybridgait.models.base.Walker.hybrid_on_ground`), behind it the slope.
         """
         x = np.asarray(x_minus, float)
         q = list(x[:3])
@@ -433,7 +435,7 @@ class KneedWalker(Walker):
         foot = self.swing_foot(_embed(z))
         if impulse[1] < 0:
             ok, reason = False, "stance foot would leave the ground at knee strike (negative normal impulse)"
-        elif foot[1] < 0:
+        elif foot[1] < (ground if foot[0] > 0 else 0.0):
             where = "in front of" if foot[0] > 0 else "behind"
             ok, reason = False, (f"knee locks with the swing foot already below the ground {where} "
                                  "the stance foot")
@@ -613,7 +615,7 @@ class KneedWalker(Walker):
         heel_jac = (None if self.heel_strike == "paper"
                     else (lambda t, x: self.heel_strike_jacobian(x)))
         transitions = (
-            Transition("unlocked", "knee_strike", "locked", lambda t, x: self.knee_strike(x),
+            Transition("unlocked", "knee_strike", "locked", lambda t, x: self.knee_strike(x, ground),
                        reset_jacobian=lambda t, x: self.knee_strike_jacobian(x)),
             Transition("locked", "heel_strike", "unlocked", lambda t, x: self.heel_strike_map(x),
                        ends_step=True, reset_jacobian=heel_jac),

@@ -153,10 +153,12 @@ class RimlessWheel(Walker):
     def _build_hybrid(self, ground=0.0):
         p, a = self.p, self.alpha
         rhs = lambda t, x: gen.rhs(t, x.tolist(), p)  # noqa: E731
-        # The front spoke's tip meets the slope when th = -alpha; right after an impact
-        # th = +alpha, far from the guard, so the default arming rule suffices.
+        # The front spoke's tip meets the slope when th = -alpha, armed with the tip in
+        # front of the stance foot (its x is 2 l sin(alpha) cos(th + alpha)), the rule of
+        # the offset level too (right after an impact th = +alpha, far from the guard).
         if ground == 0:
-            strike = Guard("heel_strike", lambda t, x: x[0] + a, direction=-1, reason="spoke strike")
+            strike = Guard("heel_strike", lambda t, x: x[0] + a, direction=-1, reason="spoke strike",
+                           armed=lambda t, x: math.cos(x[0] + a) > 0.0)
         else:  # the front spoke's tip on the offset ground (Walker.hybrid_on_ground)
             i = 2 * gen.POINTS.index("front_foot")
             strike = landing_guard("heel_strike", lambda x: gen.points([float(x[0])], p)[i:i + 2],

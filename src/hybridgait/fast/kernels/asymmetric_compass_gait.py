@@ -53,8 +53,19 @@ def acg_reset(ph, i, t, x, p, x_plus, impulse):
     return legs_heel_reset(flat, x, x_plus, impulse)
 
 
-rhs, jac, guards, armed, reset, embed = acg_rhs, acg_jac, legs_guards, legs_armed, acg_reset, identity_embed
-guard = legs_guard
+@_inline
+def acg_guards(ph, t, x, p, out):
+    # Legs of length l (p[5]); the landing level is p[8] (fast._api.kernel_params).
+    legs_guards(x, p[5], p[8], out)
+
+
+@_inline
+def acg_guard(ph, i, t, x, p):
+    return legs_guard(i, x, p[5], p[8])
+
+
+rhs, jac, guards, armed, reset, embed = acg_rhs, acg_jac, acg_guards, legs_armed, acg_reset, identity_embed
+guard = acg_guard
 start_ok, step_length_of, HAS_START_CHECK = legs_start_ok, acg_step_length, True
 # Phase 0 (leg 1 in stance) ends at leg 2's heel strike, a footfall into phase 1 that
 # does not end the step; phase 1 ends at leg 1's, into phase 0, ending the stride (the

@@ -44,7 +44,18 @@ def cg_reset(ph, i, t, x, p, x_plus, impulse):
     return legs_heel_reset(flat, x, x_plus, impulse)
 
 
-rhs, jac, guards, armed, reset, embed = cg_rhs, cg_jac, legs_guards, legs_armed, cg_reset, identity_embed
-guard = legs_guard
+@_inline
+def cg_guards(ph, t, x, p, out):
+    # Legs of length a + b (p[2] + p[3]); the landing level is p[6] (fast._api.kernel_params).
+    legs_guards(x, p[2] + p[3], p[6], out)
+
+
+@_inline
+def cg_guard(ph, i, t, x, p):
+    return legs_guard(i, x, p[2] + p[3], p[6])
+
+
+rhs, jac, guards, armed, reset, embed = cg_rhs, cg_jac, cg_guards, legs_armed, cg_reset, identity_embed
+guard = cg_guard
 start_ok, step_length_of, HAS_START_CHECK = legs_start_ok, cg_step_length, True
 PTAB = PTAB_L

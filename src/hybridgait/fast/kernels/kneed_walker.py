@@ -83,16 +83,26 @@ def guards_f(ph, t, x, f, p, out):
     # ``f = rhs(t, x)`` (the engine's only call of the guards; no ``guards`` of its own).
     if ph == 0:
         out[0] = x[2] - x[1]
-        out[1] = kw_points_t(x, p)[7]
+        out[1] = kw_points_t(x, p)[7] - p[8]
         out[2] = un_normal_f(x, f, p)
         out[3] = x[3]
         out[4] = x[0] + _HALF_PI
     else:
-        out[0] = x[0] + x[1]
+        out[0] = locked_heel(x, p)
         out[1] = knee_torque_f(x, f, p)
         out[2] = lo_normal_f(x, f, p)
         out[3] = x[2]
         out[4] = x[0] + _HALF_PI
+
+
+@_inline
+def locked_heel(x, p):
+    # KneedWalker._build_hybrid's heel strike: on the slope the factored th1 + th2; on a
+    # level p[8] above it (Walker.hybrid_on_ground, fast._api.kernel_params) the straight
+    # swing leg's foot height above the level.
+    if p[8] == 0.0:
+        return x[0] + x[1]
+    return kw_points_t(np.array([x[0], x[1], x[1]]), p)[7] - p[8]
 
 
 @_jit
@@ -103,14 +113,14 @@ def guard(ph, i, t, x, p):
         if i == 0:
             return x[2] - x[1]
         if i == 1:
-            return kw_points_t(x, p)[7]
+            return kw_points_t(x, p)[7] - p[8]
         if i == 2:
             return normal_force(0, t, x, p)
         if i == 3:
             return x[3]
         return x[0] + _HALF_PI
     if i == 0:
-        return x[0] + x[1]
+        return locked_heel(x, p)
     if i == 1:
         return knee_torque(t, x, p)
     if i == 2:
@@ -183,7 +193,8 @@ def knee_strike(x, p, z, impulse):
         return 1
     q = np.array([z[0], z[1], z[1]])
     pts = kw_points_t(q, p)
-    if pts[7] < 0:
+    # Below the ground: the level p[8] in front of the stance foot, the slope behind.
+    if pts[7] < (p[8] if pts[6] > 0 else 0.0):
         return 2 if pts[6] > 0 else 3
     if knee_torque(0.0, z, p) > 0:
         return 4

@@ -13,18 +13,30 @@ _HALF_PI = math.pi / 2
 
 
 @_inline
-def legs_guards(ph, t, x, p, out):
-    # _legs.heel_strike_guard, then _legs.fall_guards, in that order.
-    out[0] = x[0] + x[1]
+def legs_heel(x, L, g):
+    # _legs.footfall_guard: on the slope (g = 0) the factored heel strike th_st + th_sw;
+    # on a level g above it (Walker.hybrid_on_ground, the kernel parameter vector's
+    # last entry) the swing foot's height above the level, L (cos th_st - cos th_sw) - g,
+    # for legs of length L.
+    if g == 0.0:
+        return x[0] + x[1]
+    return L * (math.cos(x[0]) - math.cos(x[1])) - g
+
+
+@_inline
+def legs_guards(x, L, g, out):
+    # The heel strike (legs_heel), then _legs.fall_guards, in that order; each model's
+    # kernel calls it with its leg length and level.
+    out[0] = legs_heel(x, L, g)
     out[1] = x[2]
     out[2] = x[0] + _HALF_PI
     out[3] = x[0] - _HALF_PI
 
 
 @_inline
-def legs_guard(ph, i, t, x, p):
+def legs_guard(i, x, L, g):
     if i == 0:
-        return x[0] + x[1]
+        return legs_heel(x, L, g)
     if i == 1:
         return x[2]
     if i == 2:
@@ -34,7 +46,9 @@ def legs_guard(ph, i, t, x, p):
 
 @_jit
 def legs_armed(ph, i, t, x, p):
-    # Heel strike only with the swing foot in front (scuff-safe, see _legs).
+    # Heel strike only with the swing foot in front (scuff-safe, see _legs): th_sw > th_st,
+    # which for angles in (-pi/2, pi/2) is the landing guard's rule, the foot's
+    # x = L (sin th_sw - sin th_st) > 0, on any level.
     return x[1] - x[0] > 0.0
 
 

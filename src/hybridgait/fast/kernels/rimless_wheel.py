@@ -28,10 +28,19 @@ def rw_jac(ph, t, x, p, out):
 
 
 @_inline
+def rw_strike(x, p):
+    # RimlessWheel._build_hybrid's spoke strike: on the slope at th = -alpha (p[5]); on a
+    # level p[6] above it (Walker.hybrid_on_ground, fast._api.kernel_params) the front
+    # foot's height above the level, 2 l sin(alpha) sin(th + alpha) - p[6] (l = p[2]).
+    if p[6] == 0.0:
+        return x[0] + p[5]
+    return 2.0 * p[2] * math.sin(p[5]) * math.sin(x[0] + p[5]) - p[6]
+
+
+@_inline
 def rw_guards(ph, t, x, p, out):
-    # RimlessWheel._build_hybrid: spoke strike at th = -alpha (p[5]), rolling back, and
-    # the rear spoke at th = +alpha.
-    out[0] = x[0] + p[5]
+    # The spoke strike, rolling back, and the rear spoke at th = +alpha.
+    out[0] = rw_strike(x, p)
     out[1] = x[1]
     out[2] = x[0] - p[5]
 
@@ -39,13 +48,16 @@ def rw_guards(ph, t, x, p, out):
 @_inline
 def rw_guard(ph, i, t, x, p):
     if i == 0:
-        return x[0] + p[5]
+        return rw_strike(x, p)
     return x[1] if i == 1 else x[0] - p[5]
 
 
 @_jit
 def rw_armed(ph, i, t, x, p):
-    # Only the rear-spoke guard has an arming rule: rolling backward.
+    # The spoke strike with the front foot ahead of the stance foot (its x is
+    # 2 l sin(alpha) cos(th + alpha)); the rear spoke while rolling backward.
+    if i == 0:
+        return math.cos(x[0] + p[5]) > 0.0
     return x[1] > 0.0 if i == 2 else True
 
 

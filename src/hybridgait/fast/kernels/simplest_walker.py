@@ -50,7 +50,18 @@ def sw_step_length(x_minus, p):
     return math.sin(x_minus[1]) - math.sin(x_minus[0])
 
 
-rhs, jac, guards, armed, reset, embed = sw_rhs, sw_jac, legs_guards, legs_armed, sw_reset, identity_embed
-guard = legs_guard
+@_inline
+def sw_guards(ph, t, x, p, out):
+    # Legs of unit length; the landing level is p[1] (fast._api.kernel_params).
+    legs_guards(x, 1.0, p[1], out)
+
+
+@_inline
+def sw_guard(ph, i, t, x, p):
+    return legs_guard(i, x, 1.0, p[1])
+
+
+rhs, jac, guards, armed, reset, embed = sw_rhs, sw_jac, sw_guards, legs_armed, sw_reset, identity_embed
+guard = sw_guard
 start_ok, step_length_of, HAS_START_CHECK = legs_start_ok, sw_step_length, True
 PTAB = PTAB_L
