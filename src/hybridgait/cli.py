@@ -523,8 +523,11 @@ def cmd_terrain(args, extra):
     if cycle.stable:
         gs = gait_sensitivity(model, cycle, tol=tol, backend=args.backend)
         gsn = gs.norm()
-        # Floor steps land on offset ground: the reference path's guards only.
-        gsn_floor = gait_sensitivity(model, cycle, disturbance="height", tol=tol).norm()
+        try:  # Hobbelen and Wisse's floor height variations
+            gsn_floor = gait_sensitivity(model, cycle, disturbance="height", tol=tol,
+                                         backend=args.backend).norm()
+        except ValueError:  # a perturbed floor step did not complete: no norm, the rest runs
+            gsn_floor = None
     if args.chain is not None and not cycle.stable:
         raise CliError("--chain needs a stable gait (its mesh is whitened by the gait's linearization)")
     terrain = chain = None
@@ -566,7 +569,8 @@ def cmd_terrain(args, extra):
                                    "leave_share": chain.leave_share, "maps": chain.maps,
                                    "solve_error": chain.solve_error}
     unit = getattr(model, "length_unit", "m")
-    gsn_text = (f"{gsn:.6g} per rad of slope, {gsn_floor:.6g} per {unit} of floor height"
+    floor = f"{gsn_floor:.6g}" if gsn_floor is not None else "none (a perturbed step failed)"
+    gsn_text = (f"{gsn:.6g} per rad of slope, {floor} per {unit} of floor height"
                 if gsn is not None else "none (the gait is unstable)")
     _emit(args, payload, f"{cycle!r}\ngait sensitivity norm (step time, step length): {gsn_text}\n{fp!r}"
           + (f"\n{chain!r}" if chain is not None else "")

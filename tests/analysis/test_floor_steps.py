@@ -46,13 +46,12 @@ def gait(request):
     return m, hg.find_limit_cycle(m)
 
 
-def test_no_floor_step_is_the_ramp_walk(gait):
+def test_no_floor_step_is_the_slope_walkers_own_system(gait):
+    # Level 0 is the model's own hybrid system (its factored guards), not a rebuilt one
+    # with the landing guard at 0, whose value is not zero right after an impact.
     m, cycle = gait
     assert m.hybrid_on_ground(0.0) is m.hybrid
-    r0 = terrain_step(m, cycle.state, 0.01)
-    r1 = terrain_step(m, cycle.state, 0.01, height=0.0)
-    np.testing.assert_array_equal(r0.state, r1.state)
-    assert r0.step_time == r1.step_time
+    assert m.hybrid_on_ground(1e-3) is not m.hybrid
     w = walk_terrain(m, cycle, [m.gamma] * 2)
     np.testing.assert_array_equal(w.heights, [0.0, 0.0])
 
@@ -83,6 +82,9 @@ def test_the_foot_lands_on_the_floor_step(gait, h):
         assert x > 0  # in front of the stance foot
         # The level h above the ramp's line (vertically) is h cos(gamma) along its normal.
         assert y == pytest.approx(h * math.cos(m.gamma), abs=1e-9)
+    # The step length is where the foot landed, along the ramp (the sum over a stride).
+    assert r.step_length == pytest.approx(sum(landing_foot(m, i.state_minus)[0] for i in footfalls),
+                                          abs=1e-12)
 
 
 @pytest.mark.parametrize("model", ONE_FOOTFALL, ids=_name)
@@ -273,7 +275,7 @@ def test_backends_land_alike_on_floor_steps(gait, h):
     # rimless wheel's 2 l sin(alpha) sin(th + alpha), the kneed walker's generated
     # points) and are located by the same Brent search: the same algorithm, so the
     # backends agree far below the integration tolerance.
-    _needs_fast()
+    fast = _needs_fast()
     m, cycle = gait
     h = h * getattr(m, "leg_length", getattr(m, "l", 1.0))
     ref = terrain_step(m, cycle.state, 0.002, height=h)
@@ -282,6 +284,13 @@ def test_backends_land_alike_on_floor_steps(gait, h):
     np.testing.assert_allclose(fst.state, ref.state, rtol=0, atol=1e-12)
     assert abs(fst.step_time - ref.step_time) < 1e-12
     assert fst.step_length == pytest.approx(ref.step_length, abs=1e-12)
+    # The same landing through a batch row with its level (params={"ground": ...}).
+    d = 0.002
+    ramp = m.with_params(gamma=m.gamma + d)
+    res = fast.step_map_batch(ramp, m.on_ramp(cycle.state, d)[None],
+                              params={"ground": [h * math.cos(ramp.gamma)]}, workers=1)
+    assert res.success[0]
+    np.testing.assert_allclose(res.states[0, 0], m.on_ramp(ref.state, d), rtol=0, atol=1e-12)
     if isinstance(m, hg.CompassGait):
         a = gait_sensitivity(m, cycle, disturbance="height")
         b = gait_sensitivity(m, cycle, disturbance="height", backend="fast")
@@ -310,3 +319,39 @@ def test_compiled_floor_steps_refuse_what_cannot_land(compass, compass_cycle):
                            ground=0.01)
     with pytest.raises(ValueError, match="ground must be finite"):
         fast.step_map_fast(compass, compass_cycle.state, ground=math.nan)
+
+
+def test_kneed_knee_strike_sees_the_level_in_front():
+    # "Knee locks with the swing foot already below the ground": in front of the stance
+    # foot the ground is the landing level, on both backends.
+    m = hg.KneedWalker()
+    r = hg.step_map(m, hg.find_limit_cycle(m).state)
+    knee = r.impacts[0]
+    assert knee.kind == "knee_strike"
+    x_f, y_f = m.swing_foot(knee.state_minus)
+    assert x_f > 0 and y_f > 0  # the gait's knee locks with the foot in front, above the slope
+    assert m.knee_strike(knee.state_minus, ground=y_f - 0.01).ok
+    low = m.knee_strike(knee.state_minus, ground=y_f + 0.01)
+    assert not low.ok and "below the ground in front of" in low.reason
+    fast = pytest.importorskip("hybridgait.fast")
+    if not fast.available():
+        return
+    from hybridgait.fast._api import bind
+
+    b = bind(m)
+    for level, code in ((y_f - 0.01, 0), (y_f + 0.01, 2)):
+        p = b.p.copy()
+        p[-1] = level
+        assert b.mod.reset(0, 0, knee.t, knee.state_minus, p, np.empty(4), np.empty(3)) == code
+
+
+def test_walk_heights_reject_what_is_not_a_sequence_of_numbers(compass, compass_cycle):
+    for bad in ([True, False], ["0.01", "0.0"], [[0.0, 0.0]], "0.01"):
+        with pytest.raises(ValueError, match="heights must be"):
+            walk_terrain(compass, compass_cycle, heights=bad)
+    fast = pytest.importorskip("hybridgait.fast")
+    if fast.available():
+        from hybridgait.fast._api import _param_rows, kernel_params
+
+        with pytest.raises(ValueError, match="cannot land on offset ground"):
+            _param_rows(hg.Biped7(), kernel_params(hg.Biped7()), {"ground": [0.01]}, 1)

@@ -257,12 +257,17 @@ def walk_terrain(model, x0, slopes=None, *, heights=None, tol=None, method="DOP8
     g = np.full(n, float(model.gamma)) if slopes is None else np.asarray(slopes, dtype=float).ravel()
     if g.size == 0 or not np.all(np.abs(g) < math.pi / 2):
         raise ValueError(f"slopes must be a non-empty sequence of slopes in (-pi/2, pi/2) rad, got {g}")
-    h = np.zeros(g.size) if heights is None else np.asarray(heights, dtype=float).ravel()
+    if heights is None:
+        h = np.zeros(g.size)
+    else:
+        raw = np.asarray(heights, dtype=object)
+        if raw.ndim != 1:
+            raise ValueError(f"heights must be a 1-D sequence of floor steps (model length units), "
+                             f"got shape {raw.shape}")
+        h = np.array([check_height(v, "heights") for v in raw], dtype=float)
     if h.size != g.size:
         raise ValueError(f"heights must have one value per step, as slopes: got {h.size} heights for "
                          f"{g.size} slopes")
-    for hk in h:
-        check_height(hk, "heights")
     states, times, lengths = [s], [], []
     status, message = "completed", f"{g.size} step(s) completed"
     for k, (gk, hk) in enumerate(zip(g, h)):

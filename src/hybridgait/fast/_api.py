@@ -443,10 +443,13 @@ def step_map_fast(model, x, *, tol=None, method="DOP853", controller=None, t0=0.
     if method != "DOP853":
         _check_options(method, np.inf, controller, ())
     tol = resolve_tol(tol)
+    if ground:  # checked before binding: a refusal must not wait for a compilation
+        _check_ground(model, controller, ground)
     b = bind(model, controller)
     p = b.p
     if ground:
-        p = _ground_params(model, b, ground)
+        p = b.p.copy()
+        p[-1] = ground
     nf = b.nf
     x = np.asarray(x, dtype=float)
     # check_state's checks; it runs (and raises with its message) only when one fails.
@@ -487,16 +490,13 @@ def step_map_fast(model, x, *, tol=None, method="DOP853", controller=None, t0=0.
                    impacts=impacts, nfev=nfev)
 
 
-def _ground_params(model, b, ground):
-    """The binding's parameter vector with the landing level ``ground``; ``ValueError``
-    for a model whose kernels have none (the closed-loop biped) or a bad value."""
-    if b.controller is not None or not getattr(model, "offset_ground", False):
+def _check_ground(model, controller, ground):
+    """``ValueError`` for a landing level the kernels cannot take: a model without one
+    (the closed-loop biped) or a value that is not a finite number."""
+    if controller is not None or not getattr(model, "offset_ground", False):
         raise ValueError(f"{type(model).__name__} cannot land on offset ground (floor heights "
                          "need a passive slope walker)")
     check_finite("ground", ground)
-    p = b.p.copy()
-    p[-1] = ground
-    return p
 
 
 def _frozen(cls, **fields):
@@ -615,6 +615,8 @@ def _param_rows(model, base, params, N):
     if "ground" in params:
         params = dict(params)
         ground = np.broadcast_to(np.asarray(params.pop("ground"), float), (N,))
+        if not getattr(model, "offset_ground", False):
+            raise ValueError(f"params['ground']: {type(model).__name__} cannot land on offset ground")
         if not np.all(np.isfinite(ground)):
             raise ValueError("params['ground'] must be finite (landing levels, model length units)")
         rows = np.array(_param_rows(model, base, params or None, N))

@@ -35,7 +35,7 @@ def heel_strike_guard():
 
 def footfall_guard(gen, p, ground=0.0):
     """The heel-strike guard on ground ``ground`` above the slope line (along its
-    normal, leg-length units of ``gen``): :func:`heel_strike_guard` at 0, else a
+    normal, model length units): :func:`heel_strike_guard` at 0, else a
     :func:`~hybridgait.models.base.landing_guard` on the generated swing-foot position."""
     if ground == 0:
         return heel_strike_guard()

@@ -89,7 +89,10 @@ class RimlessWheel(Walker):
         return {name: np.array(c[2 * i: 2 * i + 2]) for i, name in enumerate(gen.POINTS)}
 
     def step_length(self, x_minus) -> float:
-        return 2.0 * self.l * math.sin(self.alpha)
+        """Distance along the slope from the stance foot to the front foot at the strike,
+        ``2 l sin(alpha) cos(th + alpha)``: ``2 l sin(alpha)`` on the slope (``th =
+        -alpha``), less on a floor step (the tip lands at another ``th``)."""
+        return 2.0 * self.l * math.sin(self.alpha) * math.cos(float(x_minus[0]) + self.alpha)
 
     def spoke_strike(self, x_minus) -> ResetResult:
         """Plastic impact of the front spoke; the new stance spoke is at ``th + 2 alpha``."""
