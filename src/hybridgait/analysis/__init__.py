@@ -1,5 +1,5 @@
 """Analysis of walkers: step maps, limit cycles, Jacobians, continuation, sweeps, basins,
-random terrain."""
+random terrain, staircases."""
 from .accuracy import MapError, step_map_error  # noqa: F401
 from .basin import BASIN_CLASSES, Basin, basin_of_attraction  # noqa: F401
 from .continuation import Bifurcation, Branch, continue_cycles, switch_branch  # noqa: F401
@@ -17,3 +17,4 @@ from .terrain import (DiscreteSlopes, FirstPassage, GaitSensitivity, TerrainWalk
                       first_passage, gait_sensitivity, gait_sensitivity_norm, terrain_step,
                       walk_terrain)
 from .markov import MarkovMFPT, MeshRound, markov_mfpt  # noqa: F401
+from .stairs import StaircaseGait, find_staircase_gait  # noqa: F401

@@ -1,0 +1,128 @@
+"""Staircase gaits: the same floor step at every footfall (analysis.stairs).
+
+References checked: the rimless wheel's staircase gait in closed form (its front tip
+lands on the level at ``th = -alpha + asin(h cos(gamma) / (2 l sin alpha))``, energy
+between the spoke angles, ``cos 2 alpha`` at the impact, so the fixed point and its
+multiplier ``cos(2 alpha)^2`` are explicit); the energy balance of a period (impact
+loss = weight x descent); the slope's gait as the limit of a vanishing step; the
+converged walk over the same staircase.
+"""
+import math
+
+import numpy as np
+import pytest
+
+import hybridgait as hg
+from hybridgait.analysis import StaircaseGait, find_staircase_gait, terrain_step, walk_terrain
+
+MODELS = [hg.CompassGait(), hg.SimplestWalker(gamma=0.009), hg.RimlessWheel(), hg.KneedWalker(),
+          hg.AsymmetricCompassGait(m2=5.2)]
+
+
+def _unit(m):
+    return getattr(m, "leg_length", getattr(m, "l", 1.0))
+
+
+@pytest.mark.parametrize("model", MODELS, ids=lambda m: type(m).__name__)
+def test_staircase_gait_is_a_fixed_point_of_the_terrain_map(model):
+    # The simplest walker's gait at 0.009 rad is near its period doubling (0.0151 rad
+    # on the slope): a step down of 0.002 l is already past it (a multiplier -1.003),
+    # a step of 0.0005 l is not.
+    h = (-0.0005 if isinstance(model, hg.SimplestWalker) else -0.002) * _unit(model)
+    g = find_staircase_gait(model, h)
+    assert g.success, g.message
+    r = terrain_step(model, g.state, height=h)
+    np.testing.assert_allclose(r.state, g.state, rtol=0, atol=1e-9)
+    assert r.step_time == pytest.approx(g.step_time, abs=1e-12)
+    # As many multipliers as the slope gait has (the section's dimension).
+    assert g.multipliers.size == len(model.hybrid.section.names)
+    assert g.stable and g.spectral_radius < 1
+
+
+def test_vanishing_step_is_the_slopes_gait(compass, compass_cycle):
+    g = find_staircase_gait(compass, 1e-8)
+    np.testing.assert_allclose(g.state, compass_cycle.state, rtol=0, atol=1e-6)
+    np.testing.assert_allclose(np.sort_complex(g.multipliers), np.sort_complex(compass_cycle.multipliers),
+                               rtol=0, atol=1e-5)
+
+
+def test_a_walk_down_the_staircase_converges_to_its_gait(compass, compass_cycle):
+    h = -0.002
+    g = find_staircase_gait(compass, h)
+    w = walk_terrain(compass, compass_cycle, heights=np.full(80, h))
+    np.testing.assert_allclose(w.states[-1], g.state, rtol=0, atol=1e-9)
+
+
+def test_level_staircase_is_powered_by_its_descent():
+    # Level treads: no slope gait exists (gamma = 0), the steps down power the walk.
+    # Start from the gait of the slope of about the same descent per step, described on
+    # the level treads; over a period the impact loss is the weight times the rise.
+    h = -0.01
+    g_eq = math.asin(0.01 / 0.55)
+    steep = hg.CompassGait(gamma=g_eq)
+    level = hg.CompassGait(gamma=0.0)
+    start = steep.on_ramp(hg.find_limit_cycle(steep).state, -g_eq)
+    g = find_staircase_gait(level, h, start=start)
+    assert g.success and g.stable, g.message
+    assert g.descent == pytest.approx(-h, rel=1e-15)
+    r = terrain_step(level, g.state, height=h)
+    loss = level.energy_terms(r.impacts[-1].state_minus)[0] - level.energy_terms(r.state)[0]
+    assert loss == pytest.approx(level.weight * g.descent, rel=1e-8)
+    with pytest.raises(ValueError, match="no slope gait to start from"):
+        find_staircase_gait(level, h)
+
+
+def test_rimless_wheel_staircase_gait_in_closed_form():
+    m = hg.RimlessWheel()
+    a, gam, c2 = m.alpha, m.gamma, math.cos(2 * m.alpha)
+    for h in (-0.02, 0.005):
+        g = find_staircase_gait(m, h)
+        assert g.success, g.message
+        th1 = -a + math.asin(h * math.cos(gam) / (2 * m.l * math.sin(a)))
+        th0 = th1 + 2 * a
+        k = 2 * m.g / m.l * (math.cos(th0 - gam) - math.cos(th1 - gam))
+        w = c2 * math.sqrt(k / (1 - c2 * c2))  # w = c2 sqrt(w^2 + k) at the fixed point
+        np.testing.assert_allclose(g.state, [th0, -w], rtol=1e-9)
+        assert g.multipliers[0] == pytest.approx(c2 * c2, abs=1e-6)
+        assert g.step_length == pytest.approx(2 * m.l * math.sin(a) * math.cos(th1 + a), rel=1e-12)
+
+
+def test_failures_are_statuses_and_bad_input_is_refused(compass, compass_cycle):
+    g = find_staircase_gait(compass, 0.3)  # a step up the swing foot never clears
+    assert not g.success and g.status in ("fell", "no_impact") and "iteration 0" in g.message
+    assert "success=False" in repr(g) and np.all(np.isnan(g.state))
+    g = find_staircase_gait(compass, -0.002, max_iter=1)
+    assert g.status == "not_converged" and g.iterations == 1
+    for kw, match in [(dict(height=math.nan), "height must be a finite"),
+                      (dict(height=-0.002, max_iter=0), "max_iter must be"),
+                      (dict(height=-0.002, dgamma=2.0), "treads' slope"),
+                      (dict(height=-0.002, start=[0.1, 0.2]), "start must have shape"),
+                      (dict(height=-0.002, backend="gpu"), "backend must be")]:
+        with pytest.raises(ValueError, match=match):
+            find_staircase_gait(compass, **kw)
+    with pytest.raises(ValueError, match="is a gait of CompassGait"):
+        find_staircase_gait(compass.with_params(gamma=0.07), -0.002, start=compass_cycle)
+    with pytest.raises(ValueError, match="passive slope walker"):
+        find_staircase_gait(hg.Biped7(), -0.002)
+
+
+def test_backends_agree_on_a_staircase_gait(compass):
+    fast = pytest.importorskip("hybridgait.fast")
+    if not fast.available():
+        pytest.skip("needs the fast extra")
+    ref = find_staircase_gait(compass, -0.003)
+    fst = find_staircase_gait(compass, -0.003, backend="fast")
+    np.testing.assert_allclose(fst.state, ref.state, rtol=0, atol=1e-11)
+    np.testing.assert_allclose(fst.multipliers, ref.multipliers, rtol=0, atol=1e-6)
+
+
+@pytest.mark.parametrize("suffix", [".json", ".npz"])
+def test_staircase_gait_displays_and_round_trips(compass, tmp_path, suffix):
+    g = find_staircase_gait(compass, -0.002)
+    assert "StaircaseGait(height=-0.002 m" in repr(g) and "Staircase gait of CompassGait" in g._repr_html_()
+    assert g.speed == g.step_length / g.step_time
+    hg.save(g, tmp_path / f"g{suffix}")
+    back = hg.load(tmp_path / f"g{suffix}")
+    assert isinstance(back, StaircaseGait) and back.model == compass
+    np.testing.assert_array_equal(back.state, g.state)
+    assert back.descent == g.descent
