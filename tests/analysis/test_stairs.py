@@ -126,3 +126,21 @@ def test_staircase_gait_displays_and_round_trips(compass, tmp_path, suffix):
     assert isinstance(back, StaircaseGait) and back.model == compass
     np.testing.assert_array_equal(back.state, g.state)
     assert back.descent == g.descent
+
+
+def test_staircase_branch_continues_from_each_gait(compass, compass_cycle):
+    from hybridgait.analysis import staircase_gaits
+
+    heights = [0.0, -0.004, -0.008, 0.3, -0.012]
+    gaits = staircase_gaits(compass, heights)
+    assert [g.success for g in gaits] == [True, True, True, False, True]
+    np.testing.assert_allclose(gaits[0].state, compass_cycle.state, rtol=0, atol=1e-9)
+    # After the failed entry the branch restarts from the last converged gait.
+    np.testing.assert_allclose(gaits[4].state, find_staircase_gait(compass, -0.012).state,
+                               rtol=0, atol=1e-9)
+    # A multiplier leaves the unit circle through -1 between 0.8 and 1.2 cm down
+    # (a period doubling on the staircase, as on a steeper slope).
+    assert gaits[2].stable and not gaits[4].stable
+    assert np.min(np.real(gaits[4].multipliers)) < -1
+    with pytest.raises(ValueError, match="heights must be"):
+        staircase_gaits(compass, [])

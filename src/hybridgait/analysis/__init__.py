@@ -17,4 +17,4 @@ from .terrain import (DiscreteSlopes, FirstPassage, GaitSensitivity, TerrainWalk
                       first_passage, gait_sensitivity, gait_sensitivity_norm, terrain_step,
                       walk_terrain)
 from .markov import MarkovMFPT, MeshRound, markov_mfpt  # noqa: F401
-from .stairs import StaircaseGait, find_staircase_gait  # noqa: F401
+from .stairs import StaircaseGait, find_staircase_gait, staircase_gaits  # noqa: F401

@@ -32,7 +32,7 @@ from ..hybrid.tolerances import resolve_tol
 from .jacobian import fd_jacobian
 from .terrain import _check_cycle_model, _check_model, check_height, terrain_step
 
-__all__ = ["StaircaseGait", "find_staircase_gait"]
+__all__ = ["StaircaseGait", "find_staircase_gait", "staircase_gaits"]
 
 
 @dataclass(frozen=True)
@@ -218,3 +218,27 @@ def find_staircase_gait(model, height, *, start=None, dgamma=0.0, tol=None, meth
             return fail("singular", f"iteration {k}: the Newton step is not finite", k, res)
     return fail("not_converged", f"no convergence in {max_iter} iterations (residual {res:.3g})",
                 max_iter, res)
+
+
+def staircase_gaits(model, heights, *, start=None, **kwargs) -> list:
+    """Staircase gaits along a sequence of floor steps ``heights`` (model length units),
+    each found from the last converged one (natural continuation in the rise); the
+    first from ``start`` (default: the slope's gait).  Order ``heights`` from the start
+    outwards (e.g. ``0, -0.002, -0.004, ...``) in steps small enough for Newton.
+
+    Returns one :class:`StaircaseGait` per height; a height where Newton fails is a
+    failed entry (its status says why) and the next starts again from the last
+    converged gait.  ``kwargs`` go to :func:`find_staircase_gait`.
+    """
+    h = np.asarray(heights, dtype=object)
+    if h.ndim != 1 or h.size == 0:
+        raise ValueError(f"heights must be a non-empty 1-D sequence of floor steps, got {heights!r}")
+    values = [check_height(v, "heights") for v in h]
+    s = start
+    out = []
+    for v in values:
+        g = find_staircase_gait(model, v, start=s, **kwargs)
+        out.append(g)
+        if g.success:
+            s = g.state
+    return out
