@@ -144,3 +144,27 @@ def test_staircase_branch_continues_from_each_gait(compass, compass_cycle):
     assert np.min(np.real(gaits[4].multipliers)) < -1
     with pytest.raises(ValueError, match="heights must be"):
         staircase_gaits(compass, [])
+
+
+def test_gait_sensitivity_on_a_staircase(compass):
+    # Linearized about the staircase itself: A's nonzero eigenvalues are the staircase
+    # gait's multipliers, and a floor step and a tread tilt still act only through the
+    # landing instant.  The foot at (L, y_f) lands when y_f cos d + L sin d = h cos(gamma + d)
+    # on treads d steeper, so dt/dd = -(L + h sin gamma) / y_f' and dt/dh = cos(gamma) / y_f':
+    # B_h = -cos(gamma) / (L + h sin(gamma)) B_slope (on the slope, h = 0, the ratio of
+    # test_floor_steps).
+    from hybridgait.analysis import gait_sensitivity
+
+    g = find_staircase_gait(compass, -0.004)
+    by_h = gait_sensitivity(compass, g, disturbance="height")
+    by_s = gait_sensitivity(compass, g)
+    eig = np.linalg.eigvals(by_h.A)
+    np.testing.assert_allclose(np.sort_complex(eig[np.argsort(-np.abs(eig))][:3]),
+                               np.sort_complex(g.multipliers), rtol=0, atol=1e-6)
+    gam, h = compass.gamma, g.height
+    np.testing.assert_allclose(by_h.B, -math.cos(gam) / (g.step_length + h * math.sin(gam)) * by_s.B,
+                               rtol=1e-5, atol=1e-8)
+    # One extra millimetre down, linearly and nonlinearly.
+    r = terrain_step(compass, g.state, height=-0.004 + 1e-4)
+    np.testing.assert_allclose(r.state - g.state, by_h.B * 1e-4, rtol=0, atol=2e-3 * 1e-4)
+    assert by_h.norm() > 0

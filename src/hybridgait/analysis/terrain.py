@@ -441,6 +441,10 @@ def gait_sensitivity(model, cycle, *, indicators=INDICATORS, disturbance="slope"
     A state component as an indicator is the step's start state (``C`` row of the
     identity, ``D = 0``).  ``disturbance`` is ``"slope"`` (the ramp's slope, rad) or
     ``"height"`` (a floor step, model length units; Hobbelen and Wisse 2007).
+
+    ``cycle`` may also be a :class:`~hybridgait.analysis.StaircaseGait`: the map is then
+    linearized about its own staircase (every step's ramp at its tread slope and floor
+    step), with the disturbances added to them.
     """
     _check_model(model)
     if disturbance not in DISTURBANCES:
@@ -450,7 +454,12 @@ def gait_sensitivity(model, cycle, *, indicators=INDICATORS, disturbance="slope"
     if hasattr(cycle, "success") and not cycle.success:
         raise ValueError(f"gait_sensitivity needs a converged gait: {cycle.message}")
     _check_cycle_model(model, cycle)
-    s = check_state(model, getattr(cycle, "state", cycle), "cycle")
+    from .stairs import StaircaseGait
+
+    stairs = isinstance(cycle, StaircaseGait)
+    d0, h0 = (cycle.dgamma, cycle.height) if stairs else (0.0, 0.0)
+    # A staircase gait's trailing foot is off its tread's line: no one-slope check.
+    s = check_state(model, getattr(cycle, "state", cycle), "cycle", validate=not stairs)
     indicators = _indicator_names(indicators)
     rows = _indicator_index(model, indicators)
     tol = resolve_tol(tol)
@@ -467,8 +476,8 @@ def gait_sensitivity(model, cycle, *, indicators=INDICATORS, disturbance="slope"
                              f"{res:.3g}); pass a LimitCycle or its state")
 
     def outputs(u):
-        d = {"dgamma": u[n]} if disturbance == "slope" else {"height": u[n]}
-        r = terrain_step(model, u[:n], **d, tol=tol, method=method, backend=backend)
+        d, h = (d0 + u[n], h0) if disturbance == "slope" else (d0, h0 + u[n])
+        r = terrain_step(model, u[:n], d, height=h, tol=tol, method=method, backend=backend)
         if not r.success:
             raise ValueError(f"gait_sensitivity: a perturbed step did not complete ({r.message}); "
                              "use a smaller step")
