@@ -3,9 +3,9 @@
 Every footfall of the compass gait of Goswami et al. (1996) lands ``h`` above the
 extension of its 3-degree tread (negative: a step down), the self-consistent staircase
 whose treads are as long as the steps.  Continuing the staircase gait in ``h`` from the
-slope's gait (``h = 0``) shows what steps down do: longer, slower steps, and a period
+slope's gait (``h = 0``) shows what steps down do: longer, faster steps, and a period
 doubling (a multiplier through -1) near ``h = -1 cm``, as on a steeper slope; steps up
-shorten the step until the swing foot no longer clears them.  Also the same study on
+shorten the step until the branch ends in a fold near ``h = 1.33 cm``.  Also the same study on
 level treads, where only the steps power the walk.  Writes
 examples/output/staircase_gaits.png.  A few seconds.
 """
@@ -61,7 +61,7 @@ def main():
         lost = next((g for g in gaits if not g.success), None)
         print(f"{name}: {h.size} gaits from h = {100 * h[0]:.2f} to {100 * h[-1]:.2f} cm; "
               + (f"unstable from h = {100 * unstable[0]:.2f} cm" if unstable.size else "all stable")
-              + (f"; lost at h = {100 * lost.height:.2f} cm ({lost.status})" if lost else ""))
+              + (f"; none at h = {100 * lost.height:.2f} cm ({lost.status})" if lost else ""))
     print(f"wrote {OUT}")
 
 

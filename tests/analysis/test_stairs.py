@@ -24,19 +24,32 @@ def _unit(m):
 
 
 @pytest.mark.parametrize("model", MODELS, ids=lambda m: type(m).__name__)
-def test_staircase_gait_is_a_fixed_point_of_the_terrain_map(model):
-    # The simplest walker's gait at 0.009 rad is near its period doubling (0.0151 rad
-    # on the slope): a step down of 0.002 l is already past it (a multiplier -1.003),
-    # a step of 0.0005 l is not.
+def test_staircase_gait_dissipates_its_descent(model):
+    # Over a period the impacts (every one: the kneed walker's knee strike too) take
+    # the weight times the stance foot's vertical drop, L sin(gamma) - k h cos(gamma)^2
+    # for k footfalls per map (2 for a stride): energies from the generated T, the
+    # descent from geometry.  The simplest walker's gait at 0.009 rad is near its period
+    # doubling (0.0151 rad on the slope): 0.002 l down is past it, 0.0005 l is not.
     h = (-0.0005 if isinstance(model, hg.SimplestWalker) else -0.002) * _unit(model)
     g = find_staircase_gait(model, h)
-    assert g.success, g.message
+    assert g.success and g.stable, g.message
     r = terrain_step(model, g.state, height=h)
     np.testing.assert_allclose(r.state, g.state, rtol=0, atol=1e-9)
-    assert r.step_time == pytest.approx(g.step_time, abs=1e-12)
-    # As many multipliers as the slope gait has (the section's dimension).
-    assert g.multipliers.size == len(model.hybrid.section.names)
-    assert g.stable and g.spectral_radius < 1
+    loss = sum(model.energy_terms(i.state_minus, i.source)[0] - model.energy_terms(i.state_plus, i.target)[0]
+               for i in r.impacts)
+    assert g.footfalls == (2 if isinstance(model, hg.AsymmetricCompassGait) else 1)
+    assert loss == pytest.approx(model.weight * g.descent, rel=1e-7)
+
+
+@pytest.mark.parametrize("model", MODELS, ids=lambda m: type(m).__name__)
+def test_multipliers_tend_to_the_slope_gaits(model):
+    # The section's dimension of largest eigenvalues of the full-state Jacobian are
+    # the multipliers: at a vanishing step they are the slope gait's (Newton on the
+    # section, an independent computation), and the rest vanish.
+    cycle = hg.find_limit_cycle(model)
+    g = find_staircase_gait(model, 1e-9 * _unit(model))
+    np.testing.assert_allclose(np.sort_complex(g.multipliers), np.sort_complex(cycle.multipliers),
+                               rtol=0, atol=1e-5)
 
 
 def test_vanishing_step_is_the_slopes_gait(compass, compass_cycle):
@@ -89,7 +102,7 @@ def test_rimless_wheel_staircase_gait_in_closed_form():
 
 def test_failures_are_statuses_and_bad_input_is_refused(compass, compass_cycle):
     g = find_staircase_gait(compass, 0.3)  # a step up the swing foot never clears
-    assert not g.success and g.status in ("fell", "no_impact") and "iteration 0" in g.message
+    assert not g.success and g.status in ("fell", "no_impact") and "the start's step" in g.message
     assert "success=False" in repr(g) and np.all(np.isnan(g.state))
     g = find_staircase_gait(compass, -0.002, max_iter=1)
     assert g.status == "not_converged" and g.iterations == 1
@@ -164,7 +177,43 @@ def test_gait_sensitivity_on_a_staircase(compass):
     gam, h = compass.gamma, g.height
     np.testing.assert_allclose(by_h.B, -math.cos(gam) / (g.step_length + h * math.sin(gam)) * by_s.B,
                                rtol=1e-5, atol=1e-8)
-    # One extra millimetre down, linearly and nonlinearly.
+    # A tenth of a millimetre less down, linearly and nonlinearly.
     r = terrain_step(compass, g.state, height=-0.004 + 1e-4)
     np.testing.assert_allclose(r.state - g.state, by_h.B * 1e-4, rtol=0, atol=2e-3 * 1e-4)
     assert by_h.norm() > 0
+
+
+def test_default_start_is_the_treads_slope_gait():
+    # Level model, 3-degree treads through dgamma: the same staircase gait as the
+    # 3-degree model's, described from the level normal.
+    m = hg.CompassGait()
+    level = m.with_params(gamma=0.0)
+    a = find_staircase_gait(level, -0.002, dgamma=m.gamma)
+    b = find_staircase_gait(m, -0.002)
+    np.testing.assert_allclose(a.state, m.on_ramp(b.state, -m.gamma), rtol=0, atol=1e-10)
+    assert a.descent == pytest.approx(b.descent, rel=1e-12)
+
+
+def test_continuation_over_states_off_the_slope_check():
+    # The rimless wheel's staircase gaits up a step start beyond th = alpha, which the
+    # one-slope start check refuses: continuing from them must not raise.
+    from hybridgait.analysis import gait_sensitivity, staircase_gaits
+
+    m = hg.RimlessWheel()
+    gaits = staircase_gaits(m, [0.0025, 0.005, 0.0075])
+    assert all(g.success for g in gaits) and gaits[-1].state[0] > m.alpha
+    assert find_staircase_gait(m, 0.0075, start=gaits[-1]).iterations == 0
+    gs = gait_sensitivity(m, gaits[-1], disturbance="height")
+    assert gs.height == 0.0075 and "on a staircase" in repr(gs)
+
+
+def test_beyond_the_fold_is_not_a_fall(compass):
+    # The step-up branch ends in a fold (a multiplier through +1) near 1.33 cm; Newton
+    # beyond it fails as Newton, not as a physical fall.
+    from hybridgait.analysis import staircase_gaits
+
+    near, beyond = staircase_gaits(compass, [0.0132, 0.0134])
+    assert near.success and max(np.real(near.multipliers)) > 0.8
+    assert not beyond.success and beyond.status in ("not_converged", "diverged", "singular")
+    far = find_staircase_gait(compass, 0.014)
+    assert far.status in ("not_converged", "diverged", "singular") and "iteration" in far.message

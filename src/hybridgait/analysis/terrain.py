@@ -317,6 +317,9 @@ class GaitSensitivity:
     indicators : tuple of str
         ``"step_time"``, ``"step_length"`` and the state components, in row order.
     disturbance : {"slope", "height"}
+    height, dgamma : float
+        Where the map was linearized: every step's floor step and ramp deviation (0, 0
+        for a slope gait; a :class:`~hybridgait.analysis.StaircaseGait`'s own).
     """
 
     state: np.ndarray
@@ -327,6 +330,8 @@ class GaitSensitivity:
     indicators: tuple
     model: object = field(default=None, repr=False, compare=False)
     disturbance: str = "slope"
+    height: float = 0.0
+    dgamma: float = 0.0
 
     @property
     def unit(self) -> str:
@@ -344,9 +349,11 @@ class GaitSensitivity:
             gsn = f"{self.norm():.6g} ({units}) per {self.unit}"
         except ValueError:
             gsn = "none (the gait is unstable)"
+        where = (f", on a staircase (height={self.height:.6g}, dgamma={self.dgamma:.6g})"
+                 if self.height or self.dgamma else "")
         return (f"GaitSensitivity(indicators={self.indicators}, disturbance={self.disturbance!r}, "
                 f"gsn={gsn}, spectral_radius={self.spectral_radius:.4g}, "
-                f"B={np.array2string(self.B, precision=4)})")
+                f"B={np.array2string(self.B, precision=4)}{where})")
 
     def _repr_html_(self):
         from .._display import html_table
@@ -486,7 +493,7 @@ def gait_sensitivity(model, cycle, *, indicators=INDICATORS, disturbance="slope"
     J = fd_jacobian(outputs, np.append(s, 0.0), step=tol.fd_step if step is None else step)
     full = np.vstack([J[n:], np.hstack([np.eye(n), np.zeros((n, 1))])])
     return GaitSensitivity(s, J[:n, :n], J[:n, n], full[rows, :n], full[rows, n],
-                           tuple(indicators), model, disturbance)
+                           tuple(indicators), model, disturbance, float(h0), float(d0))
 
 
 def gait_sensitivity_norm(model, cycle, *, indicators=INDICATORS, **kwargs) -> float:
