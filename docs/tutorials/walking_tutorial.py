@@ -192,3 +192,25 @@ gs = gait_sensitivity(walker, cycle)
 print(gs)
 fp = first_passage(walker, cycle, sigma=0.002, walkers=40, max_steps=200, seed=1)
 print(fp)
+
+# %% [markdown]
+# ## 8. Floor steps and staircases
+#
+# Hobbelen and Wisse define their gait sensitivity norm with floor height
+# variations: a footfall landing on ground above or below the ramp's extension.
+# `walk_terrain(..., heights=...)` walks over them (vertical, in the model's length
+# unit, negative down), `gait_sensitivity(..., disturbance="height")` linearizes in
+# them, and `first_passage(..., height_sigma=...)` draws them at random.  The same
+# step down at every footfall is a staircase whose treads are as long as the steps:
+# `find_staircase_gait` finds its periodic gait (Newton on the full state: the feet
+# land at different heights, so the gait is off the slope's section), and
+# `staircase_gaits` continues it in the rise
+# (`examples/staircase_gaits.py`: the compass gait period-doubles about 1 cm down).
+
+# %%
+from hybridgait.analysis import find_staircase_gait, walk_terrain  # noqa: E402
+
+print(walk_terrain(walker, cycle, heights=[-0.001, 0.0, 0.0005, 0.0]))
+print(gait_sensitivity(walker, cycle, disturbance="height"))
+stairs = find_staircase_gait(walker, -0.0005)  # half a thousandth of a leg down per step
+print(stairs, f"descent per step {stairs.descent:.5f} l")
