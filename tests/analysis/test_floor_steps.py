@@ -355,3 +355,28 @@ def test_walk_heights_reject_what_is_not_a_sequence_of_numbers(compass, compass_
 
         with pytest.raises(ValueError, match="cannot land on offset ground"):
             _param_rows(hg.Biped7(), kernel_params(hg.Biped7()), {"ground": [0.01]}, 1)
+
+
+@pytest.mark.parametrize("model", MODELS, ids=_name)
+def test_every_step_of_a_rough_walk_closes_its_energy_balance(model):
+    # Random ramps and floor steps: over step k, E_k - E_(k+1) + W descent_k = loss_k,
+    # with E = T + V of the start states in the nominal frame (V from the stance foot),
+    # the stance foot's vertical drop from geometry and the impacts' losses from T.
+    # Ties the slope frames, the floor steps' vertical convention and the energies.
+    cycle = hg.find_limit_cycle(model)
+    rng = np.random.default_rng(4)
+    u = _unit_length(model)
+    slopes = model.gamma + 0.002 * rng.standard_normal(8)
+    heights = 0.002 * u * rng.standard_normal(8)
+    w = walk_terrain(model, cycle, slopes, heights=heights)
+    assert w.steps_done >= 3, w.message
+    phase = "stance_1" if isinstance(model, hg.AsymmetricCompassGait) else None
+    E = np.array([sum(model.energy_terms(s, phase)) if phase else model.energy(s) for s in w.states])
+    np.testing.assert_allclose(E[:-1] - E[1:] + model.weight * w.descents, w.impact_losses,
+                               rtol=1e-8, atol=1e-10 * model.weight * u)
+    assert np.all(w.impact_losses > 0)
+    assert list(w.footfalls) == [2 if phase else 1] * w.steps_done
+
+
+def _unit_length(m):
+    return getattr(m, "leg_length", getattr(m, "l", 1.0))

@@ -186,6 +186,12 @@ class TerrainWalk:
         Floor step of each step: height of its landing ground above its ramp's
         extension through the stance foot (vertical, model length units, negative
         down); zeros for a walk on ramps alone.
+    impact_losses : ndarray (k,)
+        Kinetic energy the impacts of each completed step took (all of them: the
+        kneed walker's knee strike too), in the model's energy unit, from its
+        ``energy_terms``; NaN for a model without them (or a walk saved before).
+    footfalls : ndarray of int (k,)
+        Footfalls of each completed step (2 for a stride map).
     """
 
     slopes: np.ndarray
@@ -197,10 +203,26 @@ class TerrainWalk:
     #: The walker; its ``gamma`` is the nominal slope the states are measured from.
     model: object = field(default=None, repr=False, compare=False)
     heights: np.ndarray = None
+    impact_losses: np.ndarray = None
+    footfalls: np.ndarray = None
 
     def __post_init__(self):
         if self.heights is None:  # a walk on ramps alone (and results saved before heights)
             object.__setattr__(self, "heights", np.zeros(np.asarray(self.slopes).size))
+        k = np.asarray(self.step_times).size
+        if self.impact_losses is None:
+            object.__setattr__(self, "impact_losses", np.full(k, np.nan))
+        if self.footfalls is None:
+            object.__setattr__(self, "footfalls", np.ones(k, dtype=int))
+
+    @property
+    def descents(self) -> np.ndarray:
+        """Vertical drop of the stance foot over each completed step (model length
+        units): ``L_k sin(gamma_k) - footfalls_k h_k cos(gamma_k)^2`` for a step of
+        length ``L_k`` along its ramp, landing on floor steps ``h_k``."""
+        k = self.steps_done
+        g, h = self.slopes[:k], self.heights[:k]
+        return self.step_lengths * np.sin(g) - self.footfalls * h * np.cos(g) ** 2
 
     @property
     def success(self) -> bool:
@@ -232,8 +254,10 @@ class TerrainWalk:
         if np.any(self.heights):
             rows.append(("floor steps", f"{self.heights.min():.6g} .. {self.heights.max():.6g}", lu))
         if self.steps_done:
+            eu = getattr(self.model, "energy_unit", "")
             rows += [("mean step_time", float(np.mean(self.step_times)), tu),
-                     ("mean step_length", float(np.mean(self.step_lengths)), lu)]
+                     ("mean step_length", float(np.mean(self.step_lengths)), lu),
+                     ("mean impact loss", float(np.mean(self.impact_losses)), eu)]
         name = type(self.model).__name__ if self.model is not None else "walker"
         return html_table(f"Walk of {name} over {self.slopes.size} ramps", rows, note=self.message)
 
@@ -268,7 +292,7 @@ def walk_terrain(model, x0, slopes=None, *, heights=None, tol=None, method="DOP8
     if h.size != g.size:
         raise ValueError(f"heights must have one value per step, as slopes: got {h.size} heights for "
                          f"{g.size} slopes")
-    states, times, lengths = [s], [], []
+    states, times, lengths, losses, falls = [s], [], [], [], []
     status, message = "completed", f"{g.size} step(s) completed"
     for k, (gk, hk) in enumerate(zip(g, h)):
         r = terrain_step(model, states[-1], gk - model.gamma, height=hk, tol=tol, method=method,
@@ -280,8 +304,20 @@ def walk_terrain(model, x0, slopes=None, *, heights=None, tol=None, method="DOP8
         states.append(r.state)
         times.append(r.step_time)
         lengths.append(r.step_length)
+        losses.append(_impact_loss(model, r.impacts))
+        falls.append(sum(1 for i in r.impacts if i.footfall))
     return TerrainWalk(g, np.array(states), np.array(times), np.array(lengths), status, message,
-                       model, h)
+                       model, h, np.array(losses), np.array(falls, dtype=int))
+
+
+def _impact_loss(model, impacts) -> float:
+    """Kinetic energy taken by ``impacts`` (model energy unit); NaN without the hook.
+    The kinetic energy does not depend on the slope, so the ramp's frame is fine."""
+    try:
+        return float(sum(model.energy_terms(i.state_minus, i.source)[0]
+                         - model.energy_terms(i.state_plus, i.target)[0] for i in impacts))
+    except NotImplementedError:
+        return math.nan
 
 
 def _indicator_index(model, names):
