@@ -193,6 +193,14 @@ def _work(trajectory, key, energy_scale, time_scale):
     return float(net), float(pos), float(net - pos)
 
 
+def impact_loss(model, impact, state=np.asarray) -> float:
+    """Kinetic energy ``T(x-) - T(x+)`` an :class:`~hybridgait.hybrid.Impact` takes
+    (the model's energy unit), each side in its own phase; ``state`` converts the
+    recorded states to the model's units (identity by default)."""
+    return float(model.energy_terms(state(impact.state_minus), impact.source)[0]
+                 - model.energy_terms(state(impact.state_plus), impact.target)[0])
+
+
 def check_energy_hooks(model):
     """``ValueError`` unless ``model`` defines what a budget needs: ``energy_terms``,
     ``weight`` and ``step_length`` (every walker of the library does)."""
@@ -356,9 +364,7 @@ def energy_budget(trajectory, model=None, *, controller=None, tol=None, backend=
     for imp in trajectory.impacts:
         if np.array_equal(imp.state_minus, imp.state_plus) and not imp.footfall:
             continue  # an identity transition (a push's window edge), not an impact
-        Tm, _ = model.energy_terms(state(imp.state_minus), imp.source)
-        Tp, _ = model.energy_terms(state(imp.state_plus), imp.target)
-        losses.append(Tm - Tp)
+        losses.append(impact_loss(model, imp, state))
         kinds.append(imp.kind)
         if imp.footfall:
             footfalls += 1

@@ -27,10 +27,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..hybrid.simulate import check_options, check_state
+from ..hybrid.simulate import check_options, check_real_number, check_state
 from ..hybrid.tolerances import resolve_tol
 from .jacobian import fd_jacobian
-from .terrain import _check_cycle_model, _check_model, check_height, terrain_step
+from .terrain import _check_cycle_model, _check_model, check_height, stance_descent, terrain_step
 
 __all__ = ["StaircaseGait", "find_staircase_gait", "staircase_gaits"]
 
@@ -95,8 +95,8 @@ class StaircaseGait:
         ``L sin(gamma) - footfalls * height * cos(gamma)^2`` (model length units): the
         treads' line falls by ``L sin(gamma)`` over the map's length ``L``, and every
         footfall lands on the level ``height cos(gamma)`` off it along its normal."""
-        g = self.model.gamma + self.dgamma
-        return self.step_length * math.sin(g) - self.footfalls * self.height * math.cos(g) ** 2
+        return float(stance_descent(self.step_length, self.model.gamma + self.dgamma, self.height,
+                                    self.footfalls))
 
     @property
     def spectral_radius(self) -> float:
@@ -129,10 +129,7 @@ class StaircaseGait:
 
 
 def _check_tread(model, dgamma) -> float:
-    if isinstance(dgamma, bool) or not isinstance(dgamma, (int, float, np.integer, np.floating)) \
-            or not math.isfinite(dgamma):
-        raise ValueError(f"dgamma must be a finite real number (tread slope minus gamma, rad), "
-                         f"got {dgamma!r}")
+    dgamma = check_real_number("dgamma", dgamma, "tread slope minus gamma, rad")
     if not abs(model.gamma + dgamma) < math.pi / 2:
         raise ValueError(f"dgamma: the treads' slope gamma + dgamma must be in (-pi/2, pi/2) rad, "
                          f"got {model.gamma + dgamma!r}")

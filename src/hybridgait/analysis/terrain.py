@@ -61,7 +61,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..hybrid.simulate import check_options, check_state
+from ..hybrid.simulate import check_options, check_real_number, check_state
 from ..hybrid.tolerances import resolve_tol
 from .jacobian import fd_jacobian
 from .step_map import StepResult, step_map
@@ -124,11 +124,16 @@ class _OnGround:
 
 def check_height(height, name="height") -> float:
     """``height`` as a float: a finite real number (floor step, model length units)."""
-    if isinstance(height, bool) or not isinstance(height, (int, float, np.integer, np.floating)) \
-            or not math.isfinite(height):
-        raise ValueError(f"{name} must be a finite real number (floor height, model length units), "
-                         f"got {height!r}")
-    return float(height)
+    return check_real_number(name, height, "floor height, model length units")
+
+
+def stance_descent(length, gamma, height, footfalls=1):
+    """Vertical drop of the stance foot over a step map of length ``length`` along a
+    ramp of slope ``gamma`` whose ``footfalls`` footfalls each land on a floor step
+    ``height`` (model length units): ``L sin(gamma) - footfalls h cos(gamma)^2``, the
+    ramp's line falling by ``L sin(gamma)`` and each footfall landing on the level
+    ``h cos(gamma)`` off it along its normal.  Works on arrays."""
+    return length * np.sin(gamma) - footfalls * height * np.cos(gamma) ** 2
 
 
 def terrain_step(model, s, dgamma=0.0, *, height=0.0, tol=None, method="DOP853",
@@ -221,8 +226,7 @@ class TerrainWalk:
         units): ``L_k sin(gamma_k) - footfalls_k h_k cos(gamma_k)^2`` for a step of
         length ``L_k`` along its ramp, landing on floor steps ``h_k``."""
         k = self.steps_done
-        g, h = self.slopes[:k], self.heights[:k]
-        return self.step_lengths * np.sin(g) - self.footfalls * h * np.cos(g) ** 2
+        return stance_descent(self.step_lengths, self.slopes[:k], self.heights[:k], self.footfalls)
 
     @property
     def success(self) -> bool:
@@ -277,18 +281,17 @@ def walk_terrain(model, x0, slopes=None, *, heights=None, tol=None, method="DOP8
     if slopes is None and heights is None:
         raise ValueError("give slopes (one ramp slope per step, rad), heights (one floor step per "
                          "step, model length units) or both")
-    n = np.asarray(slopes if slopes is not None else heights, dtype=float).size
-    g = np.full(n, float(model.gamma)) if slopes is None else np.asarray(slopes, dtype=float).ravel()
-    if g.size == 0 or not np.all(np.abs(g) < math.pi / 2):
-        raise ValueError(f"slopes must be a non-empty sequence of slopes in (-pi/2, pi/2) rad, got {g}")
-    if heights is None:
-        h = np.zeros(g.size)
-    else:
+    h = None
+    if heights is not None:
         raw = np.asarray(heights, dtype=object)
         if raw.ndim != 1:
             raise ValueError(f"heights must be a 1-D sequence of floor steps (model length units), "
                              f"got shape {raw.shape}")
         h = np.array([check_height(v, "heights") for v in raw], dtype=float)
+    g = np.full(h.size, float(model.gamma)) if slopes is None else np.asarray(slopes, dtype=float).ravel()
+    if g.size == 0 or not np.all(np.abs(g) < math.pi / 2):
+        raise ValueError(f"slopes must be a non-empty sequence of slopes in (-pi/2, pi/2) rad, got {g}")
+    h = np.zeros(g.size) if h is None else h
     if h.size != g.size:
         raise ValueError(f"heights must have one value per step, as slopes: got {h.size} heights for "
                          f"{g.size} slopes")
@@ -313,9 +316,10 @@ def walk_terrain(model, x0, slopes=None, *, heights=None, tol=None, method="DOP8
 def _impact_loss(model, impacts) -> float:
     """Kinetic energy taken by ``impacts`` (model energy unit); NaN without the hook.
     The kinetic energy does not depend on the slope, so the ramp's frame is fine."""
+    from .energetics import impact_loss
+
     try:
-        return float(sum(model.energy_terms(i.state_minus, i.source)[0]
-                         - model.energy_terms(i.state_plus, i.target)[0] for i in impacts))
+        return float(sum(impact_loss(model, i) for i in impacts))
     except NotImplementedError:
         return math.nan
 

@@ -50,6 +50,15 @@ def check_start_time(t0) -> float:
     return float(t0)
 
 
+def check_real_number(name, value, meaning) -> float:
+    """``value`` as a float; ``ValueError`` naming ``name`` and what it means unless it
+    is a finite real number (not a bool)."""
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)) \
+            or not math.isfinite(value):
+        raise ValueError(f"{name} must be a finite real number ({meaning}), got {value!r}")
+    return float(value)
+
+
 def check_positive_number(name, value, meaning) -> float:
     """``value`` as a float; ``ValueError`` naming ``name`` and what it means unless it
     is a finite real number > 0 (not a bool)."""
