@@ -21,6 +21,21 @@ The chain
     reported separately (:attr:`MarkovMFPT.leave_share`) so that the mesh can be
     enlarged.
 
+Floor steps
+    On a :class:`~hybridgait.analysis.terrain.DiscreteHeights` terrain the cells are
+    floor steps on the nominal slope instead of ramps: ``j`` is the floor step the
+    walker last landed on, whose post-impact states have the trailing foot on the old
+    level, ``h_j`` below the stance foot, and so lie off the slope's section.  They
+    keep its coordinates ``z``; the section of cell ``j``
+    (``model.hybrid_on_ground(h_j cos(gamma)).section``,
+    :func:`~hybridgait.models.base.ground_section`) lifts ``z`` by turning the
+    trailing leg until its foot is on that level, behind the stance foot.  Some mesh
+    points have no such configuration on some levels (after a step up the stance leg
+    cannot lean ahead of the vertical: the trailing foot would be in front): those
+    (cell, point) pairs are no state of the chain, and an image's interpolation
+    weights go to its corners that are, scaled to sum to 1 (all of it leaves the mesh
+    if none is).  ``ramps`` below means the terrain's cells, either kind.
+
 Meshes
     ``mesh=21`` (or one count per coordinate): a rectangular grid around the gait's
     ``z*``, ``span_factor`` linear standard deviations wide, multilinear weights on the
@@ -77,7 +92,8 @@ import numpy as np
 from ..hybrid.simulate import check_options, check_positive_number
 from ..hybrid.tolerances import resolve_tol
 from .step_map import step_map
-from .terrain import DiscreteSlopes, _check_count, _check_cycle_model, _check_model, gait_sensitivity
+from .terrain import (DiscreteHeights, DiscreteSlopes, _check_count, _check_cycle_model, _check_model,
+                      _OnGround, gait_sensitivity)
 
 __all__ = ["MarkovMFPT", "MeshRound", "markov_mfpt"]
 
@@ -120,7 +136,7 @@ class MarkovMFPT:
         solver did not converge).
     eigenvalue : float
         Largest eigenvalue of the transition matrix among the non-failed states.
-    terrain : DiscreteSlopes
+    terrain : DiscreteSlopes or DiscreteHeights
     grid : tuple of ndarray
         Rectangular mesh: the values of each section coordinate (``section_names``).
         Empty for a reachable-set mesh.
@@ -131,7 +147,9 @@ class MarkovMFPT:
         (``inf`` from states that can reach a set of states that never fails); the
         probability that the next step fails; that it leaves the mesh; the
         quasi-stationary distribution (sums to 1; all zeros when some states never
-        fail, NaN if its eigenvalue did not converge).
+        fail, NaN if its eigenvalue did not converge).  On floor steps, a (cell,
+        point) pair that is no state (module docstring) is never reached; its leave
+        probability is 1 and it costs no step map.
     maps : int
         Step maps computed.
     failed_maps : int
@@ -164,7 +182,7 @@ class MarkovMFPT:
     mfpt: float
     metastable_mfpt: float
     eigenvalue: float
-    terrain: DiscreteSlopes
+    terrain: object
     grid: tuple
     section_names: tuple
     expected_steps: np.ndarray = field(repr=False)
@@ -215,13 +233,20 @@ class MarkovMFPT:
         fall, leave = float(np.sum(q * self.fail_probability)), float(np.sum(q * self.leave_probability))
         return leave / (fall + leave) if fall + leave > 0 else 0.0
 
+    def _terrain_unit(self):
+        if isinstance(self.terrain, DiscreteSlopes):
+            return "rad"
+        from .._display import units_of
+
+        return units_of(self.model)[1] if self.model is not None else "length units"
+
     def _repr_html_(self):
         from .._display import html_table
 
         rows = [("MFPT from the gait", self.mfpt, "steps"),
                 ("metastable MFPT", self.metastable_mfpt, "steps"),
-                ("eigenvalue", self.eigenvalue, ""), ("ramps", str(len(self.terrain.deviations)), ""),
-                ("terrain std", self.terrain.std, "rad"),
+                ("eigenvalue", self.eigenvalue, ""), (self.terrain._what, str(len(self.terrain.values)), ""),
+                ("terrain std", self.terrain.std, self._terrain_unit()),
                 ("mesh", self._mesh_text(" x "), ""), ("interpolation", self.interpolation, ""),
                 ("leave_share", self.leave_share, ""), ("solve_error", self.solve_error, "relative"),
                 *([("MFPT in the last rounds", ", ".join(f"{h.mfpt:.6g}" for h in self.history[-3:]),
@@ -240,28 +265,44 @@ class MarkovMFPT:
         if self.interpolation == "nearest":
             mesh += ", nearest"
         return (f"MarkovMFPT(mfpt={self.mfpt:.6g} steps, metastable_mfpt={self.metastable_mfpt:.6g} steps, "
-                f"ramps={len(self.terrain.deviations)}, mesh={mesh} on {self.section_names}, "
+                f"{self.terrain._what.replace(' ', '_')}={len(self.terrain.values)}, mesh={mesh} on "
+                f"{self.section_names}, "
                 f"leave_share={self.leave_share:.3g}, solve_error={self.solve_error:.2g}, maps={self.maps})")
 
 
-def _section_at(model, dev):
-    return model.with_params(gamma=model.gamma + dev).hybrid.section
+def _cells(model, terrain):
+    """Slope deviation (rad) and landing level (along the ramp's normal, model length
+    units) of every cell of ``terrain``: the ramps of a DiscreteSlopes, or the floor
+    steps of a DiscreteHeights on the nominal slope (height ``h`` lands ``h cos(gamma)``
+    off the ramp's line)."""
+    if isinstance(terrain, DiscreteHeights):
+        h = np.asarray(terrain.heights)
+        return np.zeros(h.size), h * math.cos(model.gamma)
+    dev = np.asarray(terrain.deviations)
+    return dev, np.zeros(dev.size)
 
 
-def _steps(model, dev, X, tol, backend, workers):
+def _section_at(model, dev, level):
+    """The section of the states just after landing on a cell (its ramp's frame)."""
+    return model.with_params(gamma=model.gamma + dev).hybrid_on_ground(level).section
+
+
+def _steps(model, dev, level, X, tol, backend, workers):
     """Post-impact states (ramp frame; NaN rows for steps that did not complete) of one
-    step at slope ``gamma + dev`` from each row of ``X`` (ramp frame), and the number
-    of integration failures among them."""
+    step at slope ``gamma + dev`` landing on ``level`` (along the ramp's normal) from
+    each row of ``X`` (ramp frame), and the number of integration failures among them."""
     m = model.with_params(gamma=model.gamma + dev)
     if backend == "fast":
         from ..fast import step_map_batch
 
-        r = step_map_batch(m, X, tol=tol, workers=workers, chunk=max(8, -(-len(X) // workers)))
+        r = step_map_batch(m, X, params={"ground": level} if level else None, tol=tol, workers=workers,
+                           chunk=max(8, -(-len(X) // workers)))
         out = r.states[:, 0].copy()
         out[~r.success] = np.nan
         return out, int(np.sum(r.status == "failed"))
     out = np.full(X.shape, np.nan)
     failed = 0
+    m = _OnGround(m, level) if level else m
     for k, x in enumerate(X):
         r = step_map(m, x, tol=tol, validate=False)
         if r.success:
@@ -272,10 +313,14 @@ def _steps(model, dev, X, tol, backend, workers):
 
 @dataclass
 class _Chain:
-    """The terrain and the sections of one chain, and the step maps of mesh points."""
+    """The terrain and the sections of one chain, and the step maps of mesh points.
+
+    The chain's cells are the terrain's ramps (``dev``, ``level`` 0) or floor steps
+    (``dev`` 0, ``level`` the landing level along the normal): :func:`_cells`."""
 
     model: object
     dev: np.ndarray
+    level: np.ndarray
     prob: np.ndarray
     sections: list
     tol: object
@@ -289,20 +334,29 @@ class _Chain:
         return self.dev.size
 
     def images(self, Z):
-        """``z'`` of every (next ramp ``i``, last ramp ``j``, point ``p``) from the mesh
-        points ``Z`` (P, d): shape ``(ramps, ramps, P, d)``, NaN for steps that fail."""
+        """``z'`` of every (next cell ``i``, last cell ``j``, point ``p``) from the mesh
+        points ``Z`` (P, d): shape ``(ramps, ramps, P, d)``, NaN for steps that fail,
+        ``inf`` (and no step map) where point ``p`` is no state after landing on cell
+        ``j`` (its section's ``lift`` is NaN: a floor step up that no configuration
+        near ``p`` has landed on)."""
         R, (P, d) = self.ramps, Z.shape
         out = np.full((R, R, P, d), np.nan)
-        lifted = [np.array([self.sections[j].lift(z) for z in Z]) for j in range(R)]
+        lifted = np.array([[self.sections[j].lift(z) for z in Z] for j in range(R)])  # (R, P, n)
+        exists = np.all(np.isfinite(lifted), axis=2).ravel()
         for i in range(R):
-            starts = np.concatenate([np.array([self.model.on_ramp(x, self.dev[i] - self.dev[j])
-                                               for x in lifted[j]]) for j in range(R)])
-            post, nf = _steps(self.model, self.dev[i], starts, self.tol, self.backend, self.workers)
-            self.maps += len(starts)
+            starts = np.concatenate([np.array([self.model.on_ramp(x, self.dev[i] - self.dev[j]) if ok
+                                               else x for x, ok in zip(lifted[j], exists[j * P:])])
+                                     for j in range(R)])
+            post, nf = np.full(starts.shape, np.nan), 0
+            if exists.any():
+                post[exists], nf = _steps(self.model, self.dev[i], self.level[i], starts[exists], self.tol,
+                                          self.backend, self.workers)
+            self.maps += int(exists.sum())
             self.failed_maps += nf
             ok = np.all(np.isfinite(post), axis=1)
             Zi = np.full((len(post), d), np.nan)
             Zi[ok] = np.array([self.sections[i].reduce(x) for x in post[ok]]).reshape(-1, d)
+            Zi[~exists] = np.inf
             out[i] = Zi.reshape(R, P, d)
         return out
 
@@ -544,9 +598,11 @@ def _refined_points(chain, points, images, whiten, m, v, bary, located, fraction
 
 
 def _stationary_cov(model, cycle, terrain, zs, tol):
-    """Linear stationary covariance of the section coordinates under the terrain."""
+    """Linear stationary covariance of the section coordinates under the terrain (its
+    slopes or its floor steps)."""
     nominal = model.hybrid.section
-    gs = gait_sensitivity(model, cycle, tol=tol)
+    disturbance = "height" if isinstance(terrain, DiscreteHeights) else "slope"
+    gs = gait_sensitivity(model, cycle, tol=tol, disturbance=disturbance)
     x0 = np.asarray(cycle.state, float)
     Rz = np.array([nominal.reduce(x0 + e) - zs for e in np.eye(x0.size)]).T  # reduce is linear
     return Rz @ gs.gramian() @ Rz.T * terrain.std ** 2
@@ -573,8 +629,10 @@ def markov_mfpt(model, cycle, *, terrain, mesh="reachable", span=None, span_fact
     model : passive slope walker
     cycle : LimitCycle
         A converged period-one gait of ``model`` (the mesh is centred on it).
-    terrain : DiscreteSlopes
-        The ramps and their probabilities (``DiscreteSlopes.gaussian(sigma, n)``).
+    terrain : DiscreteSlopes or DiscreteHeights
+        The ramps and their probabilities (``DiscreteSlopes.gaussian(sigma, n)``), or
+        floor steps on the nominal slope (``DiscreteHeights.gaussian(sigma, n)``, model
+        length units; module docstring).
     mesh : "reachable", int, or sequence of int
         ``"reachable"`` (default): the mesh that follows the reachable set (module
         docstring).  An integer or one per section coordinate (>= 2 each): a
@@ -633,21 +691,25 @@ def markov_mfpt(model, cycle, *, terrain, mesh="reachable", span=None, span_fact
 
     _check_model(model)
     check_options(backend)
-    if not isinstance(terrain, DiscreteSlopes):
-        raise ValueError(f"terrain must be a DiscreteSlopes, got {type(terrain).__name__}")
+    if not isinstance(terrain, (DiscreteSlopes, DiscreteHeights)):
+        raise ValueError(f"terrain must be a DiscreteSlopes or a DiscreteHeights, got {type(terrain).__name__}")
     if not (getattr(cycle, "success", False) and getattr(cycle, "period", 0) == 1):
         raise ValueError("cycle must be a converged period-one LimitCycle")
     _check_cycle_model(model, cycle)
-    if not abs(model.gamma) + max(map(abs, terrain.deviations)) < math.pi / 2:
+    if isinstance(terrain, DiscreteHeights):
+        if not getattr(model, "offset_ground", False):
+            raise ValueError(f"terrain: {type(model).__name__} cannot land on floor steps "
+                             "(DiscreteHeights needs a passive slope walker)")
+    elif not abs(model.gamma) + max(map(abs, terrain.deviations)) < math.pi / 2:
         raise ValueError("terrain: every ramp must have a slope in (-pi/2, pi/2) rad")
     _check_count("workers", workers)
     if interpolation not in ("barycentric", "nearest"):
         raise ValueError(f"interpolation must be 'barycentric' or 'nearest', got {interpolation!r}")
     tol = resolve_tol(tol)
-    dev = np.asarray(terrain.deviations)
+    dev, level = _cells(model, terrain)
     R = dev.size
-    chain = _Chain(model, dev, np.asarray(terrain.probabilities), [_section_at(model, v) for v in dev],
-                   tol, backend, workers)
+    chain = _Chain(model, dev, level, np.asarray(terrain.probabilities),
+                   [_section_at(model, v, g) for v, g in zip(dev, level)], tol, backend, workers)
     nominal = model.hybrid.section
     names = tuple(nominal.names)
     zs = nominal.reduce(cycle.state)
@@ -673,8 +735,9 @@ def markov_mfpt(model, cycle, *, terrain, mesh="reachable", span=None, span_fact
             raise ValueError(f"refine_fraction must be a number in (0, 1], got {refine_fraction!r}")
         _check_count("max_points", max_points)
         if not terrain.std > 0:
-            raise ValueError("mesh='reachable' needs ramps of different slopes (its metric is the "
-                             "spread they cause); a single ramp is a deterministic walk, use mesh=21")
+            raise ValueError("mesh='reachable' needs ramps of different slopes or floor steps of "
+                             "different heights (its metric is the spread they cause); a single one "
+                             "is a deterministic walk, use mesh=21")
         whiten = _whitener(_stationary_cov(model, cycle, terrain, zs, tol), zs)
         bar = progress_bar(total=None, desc="Markov chain: reachable points", unit="point",
                            enabled=progress)
@@ -722,7 +785,7 @@ def markov_mfpt(model, cycle, *, terrain, mesh="reachable", span=None, span_fact
             located = _locate(locator, images)
             T, fail, leave = _transitions(chain, images, located)
             m, lam, q, bound = _solve(T, fail + leave)
-            e0 = _first_step(chain, locator, gait_images, len(points))
+            e0 = _first_step(chain, locator, gait_images, _absent(images))
             first = 1.0 + float(e0[e0 > 0] @ m[e0 > 0])
             # An eigenvalue within rounding of 1 is a state set that (numerically) never
             # fails; NaN when ARPACK did not converge on it.
@@ -758,11 +821,32 @@ def markov_mfpt(model, cycle, *, terrain, mesh="reachable", span=None, span_fact
                       rounds, interrupted)
 
 
+def _absent(images):
+    """``(ramps, G)``: the (cell, point) pairs that are no state (:meth:`_Chain.images`)."""
+    return np.isinf(images[0, :, :, 0])
+
+
+def _on_states(located, absent):
+    """Located images with no weight on corners that are no state of the cell (a floor
+    step's section does not reach every mesh point): the others' weights scaled to
+    sum to 1, and outside the mesh when none is left."""
+    corners, weights, inside = located
+    if not absent.any():
+        return located
+    weights = np.where(absent[corners], 0.0, weights)
+    total = weights.sum(axis=1)
+    inside = inside & (total > 0)
+    weights = np.divide(weights, total[:, None], out=np.zeros_like(weights), where=total[:, None] > 0)
+    return corners, weights, inside
+
+
 def _locate(locator, images):
-    """``locator.locate`` of the images on each next ramp: a list over ramps of
-    (corners, weights, inside) for the ``ramps * G`` (last ramp, point) states."""
+    """``locator.locate`` of the images on each next cell: a list over cells of
+    (corners, weights, inside) for the ``ramps * G`` (last cell, point) states, the
+    weights on that cell's states only (:func:`_on_states`)."""
     R, _, G, d = images.shape
-    return [locator.locate(images[i].reshape(R * G, d)) for i in range(R)]
+    absent = _absent(images)
+    return [_on_states(locator.locate(images[i].reshape(R * G, d)), absent[i]) for i in range(R)]
 
 
 def _transitions(chain, images, located):
@@ -776,10 +860,12 @@ def _transitions(chain, images, located):
     fail, leave = np.zeros(R * G), np.zeros(R * G)
     src = np.arange(R * G)  # state j * G + p
     for i in range(R):
-        ok = np.all(np.isfinite(images[i].reshape(R * G, d)), axis=1)
+        Z = images[i].reshape(R * G, d)
+        ok = np.all(np.isfinite(Z), axis=1)
+        absent = np.any(np.isinf(Z), axis=1)  # no such state: mesh error, not a fall
         corners, weights, inside = located[i]
-        fail += chain.prob[i] * ~ok
-        leave += chain.prob[i] * (ok & ~inside)
+        fail += chain.prob[i] * (~ok & ~absent)
+        leave += chain.prob[i] * ((ok & ~inside) | absent)
         good = ok & inside
         keep = weights[good] > 0
         rows.append(np.repeat(src[good], corners.shape[1])[keep.ravel()])
@@ -889,8 +975,8 @@ def _gait_images(chain, cycle):
     out = []
     for i in range(chain.ramps):
         start = chain.model.on_ramp(cycle.state, chain.dev[i])
-        (post,), nf = _steps(chain.model, chain.dev[i], np.array([start]), chain.tol, chain.backend,
-                             chain.workers)
+        (post,), nf = _steps(chain.model, chain.dev[i], chain.level[i], np.array([start]), chain.tol,
+                             chain.backend, chain.workers)
         chain.maps += 1
         chain.failed_maps += nf
         out.append(chain.sections[i].reduce(post) if np.all(np.isfinite(post))
@@ -898,12 +984,14 @@ def _gait_images(chain, cycle):
     return np.array(out)
 
 
-def _first_step(chain, locator, gait_images, G):
+def _first_step(chain, locator, gait_images, absent):
     """The distribution over chain states after the gait's first step (its mass short
     of 1 is the probability that the step fails or leaves the mesh): the MFPT from the
-    gait is ``1 + e0 . m``."""
+    gait is ``1 + e0 . m``.  ``absent``: :func:`_absent`."""
+    G = absent.shape[1]
     e0 = np.zeros(chain.ramps * G)
-    corners, weights, inside = locator.locate(gait_images)
-    for i in np.flatnonzero(inside):
-        np.add.at(e0, i * G + corners[i], chain.prob[i] * weights[i])
+    for i in range(chain.ramps):
+        corners, weights, inside = _on_states(locator.locate(gait_images[i:i + 1]), absent[i])
+        if inside[0]:
+            np.add.at(e0, i * G + corners[0], chain.prob[i] * weights[0])
     return e0

@@ -67,8 +67,8 @@ from .jacobian import fd_jacobian
 from .step_map import StepResult, step_map
 
 __all__ = ["TerrainWalk", "walk_terrain", "terrain_step", "GaitSensitivity", "gait_sensitivity",
-           "gait_sensitivity_norm", "FirstPassage", "first_passage", "DiscreteSlopes", "INDICATORS",
-           "DISTURBANCES"]
+           "gait_sensitivity_norm", "FirstPassage", "first_passage", "DiscreteSlopes", "DiscreteHeights",
+           "INDICATORS", "DISTURBANCES"]
 
 #: Gait indicators available besides the state components (model units).
 INDICATORS = ("step_time", "step_length")
@@ -587,7 +587,8 @@ class FirstPassage:
     interrupted: bool = False
     #: The walker (for provenance and saving); None for hand-built results.
     model: object = field(default=None, repr=False, compare=False)
-    #: The DiscreteSlopes walked on; None for Gaussian slopes of ``sigma``.
+    #: The DiscreteSlopes (or DiscreteHeights) walked on; None for Gaussian slopes of
+    #: ``sigma`` and Gaussian floor steps of ``height_sigma``.
     terrain: object = None
     #: Standard deviation of the floor steps, model length units (0: ramps only).
     height_sigma: float = 0.0
@@ -608,10 +609,12 @@ class FirstPassage:
                 f"gamma={self.gamma:.6g} rad, max_steps={self.max_steps}, seed={self.seed}{part})")
 
     def _ground(self):
-        if self.terrain is None:
-            text = f"sigma={self.sigma:.6g} rad"
-        else:
+        if isinstance(self.terrain, DiscreteSlopes):
             text = f"terrain={len(self.terrain.deviations)} ramps (std {self.sigma:.6g} rad)"
+        else:
+            text = f"sigma={self.sigma:.6g} rad"
+        if isinstance(self.terrain, DiscreteHeights):
+            text += f", terrain={len(self.terrain.heights)} floor steps"
         if self.height_sigma:
             from .._display import units_of
 
@@ -689,8 +692,70 @@ class FirstPassage:
         return k, S
 
 
-@dataclass(frozen=True)
-class DiscreteSlopes:
+class _Discrete:
+    """A discrete distribution of one terrain quantity per step (the field
+    ``_field``, in ``_unit``), independent per step: what the Markov chain of
+    :func:`hybridgait.analysis.markov_mfpt` walks on and :func:`first_passage` can
+    draw from."""
+
+    _field, _unit, _what = "deviations", "rad", "ramps"
+
+    @property
+    def values(self) -> np.ndarray:
+        """The terrain's values (``deviations`` or ``heights``), increasing."""
+        return np.asarray(getattr(self, self._field))
+
+    def __repr__(self):
+        v = getattr(self, self._field)
+        return (f"{type(self).__name__}({len(v)} {self._what}, {self._field} {v[0]:.4g} .. "
+                f"{v[-1]:.4g} {self._unit}, mean {self.mean:.3g}, std {self.std:.4g} {self._unit})")
+
+    def __post_init__(self):
+        d = np.asarray(getattr(self, self._field), float)
+        p = np.asarray(self.probabilities, float)
+        if d.ndim != 1 or d.size == 0 or d.shape != p.shape:
+            raise ValueError(f"{self._field} and probabilities must be non-empty sequences of one "
+                             f"length, got {len(np.atleast_1d(d))} and {len(np.atleast_1d(p))}")
+        if not (np.all(np.isfinite(d)) and np.all(np.diff(d) > 0)):
+            raise ValueError(f"{self._field} must be finite and strictly increasing ({self._unit}), "
+                             f"got {d}")
+        if not (np.all(p >= 0) and abs(p.sum() - 1.0) < 1e-12):
+            raise ValueError(f"probabilities must be >= 0 and sum to 1, got {p} (sum {p.sum()!r})")
+        object.__setattr__(self, self._field, tuple(map(float, d)))
+        object.__setattr__(self, "probabilities", tuple(map(float, p)))
+
+    @classmethod
+    def gaussian(cls, sigma, n=7):
+        """``n`` equal-probability bins of ``N(0, sigma^2)`` at their conditional means."""
+        from scipy.stats import norm
+
+        if not (isinstance(sigma, (int, float, np.floating)) and not isinstance(sigma, bool)
+                and math.isfinite(sigma) and sigma > 0):
+            raise ValueError(f"sigma must be a finite number > 0 {cls._unit}, got {sigma!r}")
+        _check_count("n", n)
+        edges = norm.ppf(np.linspace(0.0, 1.0, n + 1))
+        means = (norm.pdf(edges[:-1]) - norm.pdf(edges[1:])) * n  # E[z | bin] with P(bin) = 1/n
+        means[n // 2] = 0.0 if n % 2 else means[n // 2]  # exactly the nominal ground
+        return cls(tuple(sigma * means), tuple(np.full(n, 1.0 / n)))
+
+    @property
+    def mean(self) -> float:
+        return float(np.dot(self.values, self.probabilities))
+
+    @property
+    def std(self) -> float:
+        p = np.asarray(self.probabilities)
+        return float(np.sqrt(np.dot(p, (self.values - self.mean) ** 2)))
+
+    def sample(self, rng, size) -> np.ndarray:
+        """``size`` values drawn with ``rng`` (one uniform number each)."""
+        cum = np.cumsum(self.probabilities)
+        k = np.searchsorted(cum, rng.random(size), side="right")
+        return self.values[np.minimum(k, len(cum) - 1)]
+
+
+@dataclass(frozen=True, repr=False)
+class DiscreteSlopes(_Discrete):
     """Terrain of finitely many slopes: ramp ``k`` deviates from the walker's nominal
     slope by ``deviations[k]`` rad with probability ``probabilities[k]``, independently
     per step (the discretized terrain of Byl and Tedrake 2009, and what the Markov
@@ -705,50 +770,23 @@ class DiscreteSlopes:
     deviations: tuple
     probabilities: tuple
 
-    def __repr__(self):
-        return (f"DiscreteSlopes({len(self.deviations)} ramps, deviations {self.deviations[0]:.4g} .. "
-                f"{self.deviations[-1]:.4g} rad, mean {self.mean:.3g}, std {self.std:.4g} rad)")
 
-    def __post_init__(self):
-        d = np.asarray(self.deviations, float)
-        p = np.asarray(self.probabilities, float)
-        if d.ndim != 1 or d.size == 0 or d.shape != p.shape:
-            raise ValueError("deviations and probabilities must be non-empty sequences of one length, "
-                             f"got {len(np.atleast_1d(d))} and {len(np.atleast_1d(p))}")
-        if not (np.all(np.isfinite(d)) and np.all(np.diff(d) > 0)):
-            raise ValueError(f"deviations must be finite and strictly increasing (rad), got {d}")
-        if not (np.all(p >= 0) and abs(p.sum() - 1.0) < 1e-12):
-            raise ValueError(f"probabilities must be >= 0 and sum to 1, got {p} (sum {p.sum()!r})")
-        object.__setattr__(self, "deviations", tuple(map(float, d)))
-        object.__setattr__(self, "probabilities", tuple(map(float, p)))
+@dataclass(frozen=True, repr=False)
+class DiscreteHeights(_Discrete):
+    """Terrain of finitely many floor steps on the nominal slope: each footfall lands
+    ``heights[k]`` above the ramp's extension through the stance foot (vertical,
+    positive up, model length units; :func:`terrain_step`'s ``height``) with
+    probability ``probabilities[k]``, independently per step.
 
-    @classmethod
-    def gaussian(cls, sigma, n=7) -> "DiscreteSlopes":
-        """``n`` equal-probability bins of ``N(0, sigma^2)`` at their conditional means."""
-        from scipy.stats import norm
+    ``DiscreteHeights.gaussian(sigma, n)`` bins ``N(0, sigma^2)`` as
+    :meth:`DiscreteSlopes.gaussian` does.  :func:`first_passage` and
+    :func:`~hybridgait.analysis.markov_mfpt` take it as their ``terrain``.
+    """
 
-        if not (isinstance(sigma, (int, float, np.floating)) and math.isfinite(sigma) and sigma > 0):
-            raise ValueError(f"sigma must be a finite number > 0 rad, got {sigma!r}")
-        _check_count("n", n)
-        edges = norm.ppf(np.linspace(0.0, 1.0, n + 1))
-        means = (norm.pdf(edges[:-1]) - norm.pdf(edges[1:])) * n  # E[z | bin] with P(bin) = 1/n
-        means[n // 2] = 0.0 if n % 2 else means[n // 2]  # exactly the nominal slope
-        return cls(tuple(sigma * means), tuple(np.full(n, 1.0 / n)))
+    _field, _unit, _what = "heights", "length units", "floor steps"
 
-    @property
-    def mean(self) -> float:
-        return float(np.dot(self.deviations, self.probabilities))
-
-    @property
-    def std(self) -> float:
-        d, p = np.asarray(self.deviations), np.asarray(self.probabilities)
-        return float(np.sqrt(np.dot(p, (d - self.mean) ** 2)))
-
-    def sample(self, rng, size) -> np.ndarray:
-        """``size`` deviations drawn with ``rng`` (one uniform number each)."""
-        cum = np.cumsum(self.probabilities)
-        k = np.searchsorted(cum, rng.random(size), side="right")
-        return np.asarray(self.deviations)[np.minimum(k, len(cum) - 1)]
+    heights: tuple
+    probabilities: tuple
 
 
 def _check_count(name, v, low=1):
@@ -770,9 +808,11 @@ def first_passage(model, start, *, sigma=None, terrain=None, height_sigma=0.0, w
     sigma : float
         Standard deviation of each step's ramp slope, rad (Gaussian terrain);
         ``|gamma| + 8 sigma`` must stay below ``pi/2`` so that no drawn ramp is vertical.
-    terrain : DiscreteSlopes
+    terrain : DiscreteSlopes or DiscreteHeights
         Instead of ``sigma``: slopes drawn from a discrete distribution (one uniform
-        number per step and walker).
+        number per step and walker); or, a :class:`DiscreteHeights`, floor steps drawn
+        from one on the nominal slope (from the floor-step stream below), the terrain
+        :func:`~hybridgait.analysis.markov_mfpt` discretizes.
     height_sigma : float
         Standard deviation of each step's floor step (:func:`terrain_step`'s
         ``height``: vertical, model length units), Gaussian, independent of the slopes
@@ -796,20 +836,35 @@ def first_passage(model, start, *, sigma=None, terrain=None, height_sigma=0.0, w
         raise ValueError(f"height_sigma must be a finite number >= 0 (floor step standard deviation, "
                          f"model length units), got {height_sigma!r}")
     height_sigma = float(height_sigma)
-    if sigma is None and terrain is None and height_sigma:
-        sigma = 0.0  # floor steps on the nominal slope
-    if (sigma is None) == (terrain is None):
-        raise ValueError("give exactly one of sigma (Gaussian slopes) and terrain (DiscreteSlopes), "
-                         "or floor steps alone (height_sigma > 0)")
-    if terrain is not None:
-        if not isinstance(terrain, DiscreteSlopes):
-            raise ValueError(f"terrain must be a DiscreteSlopes, got {type(terrain).__name__}")
+    if terrain is not None and not isinstance(terrain, (DiscreteSlopes, DiscreteHeights)):
+        raise ValueError(f"terrain must be a DiscreteSlopes or a DiscreteHeights, got "
+                         f"{type(terrain).__name__}")
+    draw_height = None
+    if height_sigma:
+        def draw_height(rng, n):
+            return height_sigma * rng.standard_normal(n)
+    if isinstance(terrain, DiscreteHeights):  # discrete floor steps on the nominal slope
+        if height_sigma:
+            raise ValueError("give the floor steps once: terrain=DiscreteHeights(...) or height_sigma, "
+                             "not both")
+        if sigma is not None:
+            raise ValueError("terrain=DiscreteHeights(...) walks on the nominal slope; sigma (Gaussian "
+                             "slopes) cannot be added to it")
+        draw_height, height_sigma, sigma = terrain.sample, terrain.std, 0.0
+        draw = lambda rng, n: np.zeros(n)  # noqa: E731
+    else:
+        if sigma is None and terrain is None and height_sigma:
+            sigma = 0.0  # floor steps on the nominal slope
+        if (sigma is None) == (terrain is None):
+            raise ValueError("give exactly one of sigma (Gaussian slopes) and terrain (DiscreteSlopes), "
+                             "or floor steps alone (height_sigma > 0 or terrain=DiscreteHeights(...))")
+    if isinstance(terrain, DiscreteSlopes):
         if not abs(model.gamma) + max(map(abs, terrain.deviations)) < math.pi / 2:
             raise ValueError("terrain: every ramp must have a slope in (-pi/2, pi/2) rad, got "
                              f"gamma = {model.gamma!r} with deviations up to {max(map(abs, terrain.deviations))!r}")
         draw = terrain.sample
         sigma = terrain.std
-    else:
+    elif terrain is None:
         if not (isinstance(sigma, (int, float, np.floating)) and not isinstance(sigma, bool)
                 and math.isfinite(sigma) and sigma >= 0):
             raise ValueError(f"sigma must be a finite number >= 0 rad, got {sigma!r}")
@@ -836,7 +891,7 @@ def first_passage(model, start, *, sigma=None, terrain=None, height_sigma=0.0, w
     reasons = np.full(walkers, "", dtype=object)
     alive = np.ones(walkers, dtype=bool)
     rngs = [np.random.default_rng([seed, i]) for i in range(walkers)]
-    height_rngs = [np.random.default_rng([seed, i, 1]) for i in range(walkers)] if height_sigma else None
+    height_rngs = [np.random.default_rng([seed, i, 1]) for i in range(walkers)] if draw_height else None
     block = min(max_steps, 256)
     devs = np.empty((walkers, block))  # each walk's next ramp deviations, drawn by block
     heights = np.zeros((walkers, block))  # and its floor steps
@@ -855,7 +910,7 @@ def first_passage(model, start, *, sigma=None, terrain=None, height_sigma=0.0, w
                 for i in rows:
                     devs[i] = draw(rngs[i], block)
                     if height_rngs is not None:
-                        heights[i] = height_sigma * height_rngs[i].standard_normal(block)
+                        heights[i] = draw_height(height_rngs[i], block)
             d = devs[rows, k % block]
             if backend == "fast":
                 X = S[rows].copy()

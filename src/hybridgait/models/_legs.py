@@ -12,7 +12,7 @@ import numpy as np
 
 from ..hybrid import Guard, HybridSystem, Phase, ResetResult, Section, Transition
 from ..hybrid.impacts import plastic_impact, plastic_impact_jacobian
-from .base import Walker, landing_guard
+from .base import Walker, ground_section, landing_guard
 
 STATE = ("th_st", "th_sw", "dth_st", "dth_sw")
 
@@ -33,15 +33,19 @@ def heel_strike_guard():
                  armed=lambda t, x: x[1] - x[0] > 0.0, reason="heel strike")
 
 
+def swing_foot(gen, p):
+    """``foot(x) -> (x_f, y_f)``: the generated swing-foot position (slope frame)."""
+    i = 2 * gen.POINTS.index("swing_foot")
+    return lambda x: gen.points([float(x[0]), float(x[1])], p)[i:i + 2]
+
+
 def footfall_guard(gen, p, ground=0.0):
     """The heel-strike guard on ground ``ground`` above the slope line (along its
     normal, model length units): :func:`heel_strike_guard` at 0, else a
     :func:`~hybridgait.models.base.landing_guard` on the generated swing-foot position."""
     if ground == 0:
         return heel_strike_guard()
-    i = 2 * gen.POINTS.index("swing_foot")
-    foot = lambda x: gen.points([float(x[0]), float(x[1])], p)[i:i + 2]  # noqa: E731
-    return landing_guard("heel_strike", foot, ground, "heel strike on offset ground")
+    return landing_guard("heel_strike", swing_foot(gen, p), ground, "heel strike on offset ground")
 
 
 def fall_guards():
@@ -56,11 +60,16 @@ def fall_guards():
     )
 
 
-def section():
-    """Post-heel-strike states have ``th_sw = -th_st``: coordinates (th_st, dth_st, dth_sw)."""
-    return Section(("th_st", "dth_st", "dth_sw"),
-                   reduce=lambda x: np.array([x[0], x[2], x[3]]),
-                   lift=lambda z: np.array([z[0], -z[0], z[1], z[2]]))
+def section(gen=None, p=None, ground=0.0):
+    """Post-heel-strike states have ``th_sw = -th_st``: coordinates (th_st, dth_st, dth_sw).
+
+    After a footfall on ground ``ground`` (the generated kinematics ``gen`` at
+    parameters ``p``), ``th_sw`` puts the trailing foot ``ground`` below the stance
+    foot instead (:func:`~hybridgait.models.base.ground_section`)."""
+    sec = Section(("th_st", "dth_st", "dth_sw"),
+                  reduce=lambda x: np.array([x[0], x[2], x[3]]),
+                  lift=lambda z: np.array([z[0], -z[0], z[1], z[2]]))
+    return ground_section(sec, swing_foot(gen, p), (1,), ground) if ground else sec
 
 
 def validate_state(model, x, name="x0"):
@@ -175,4 +184,4 @@ class PointFootWalker(Walker):
                       jacobian=jac)
         heel = Transition("swing", "heel_strike", "swing", lambda t, x: self.heel_strike(x),
                           ends_step=True, reset_jacobian=lambda t, x: self.heel_strike_jacobian(x))
-        return HybridSystem(STATE, {"swing": swing}, (heel,), "swing", section())
+        return HybridSystem(STATE, {"swing": swing}, (heel,), "swing", section(gen, p, ground))

@@ -7,10 +7,10 @@ from functools import cached_property
 
 import numpy as np
 
-from ..hybrid.model import Guard
+from ..hybrid.model import Guard, Section
 
 __all__ = ["Walker", "check_positive", "check_nonnegative", "check_slope", "check_finite",
-           "landing_guard"]
+           "landing_guard", "ground_section"]
 
 
 def check_finite(name, value):
@@ -48,6 +48,88 @@ def landing_guard(name, foot, ground, reason, kind="transition"):
     """
     return Guard(name, lambda t, x: foot(x)[1] - ground, direction=-1, kind=kind,
                  armed=lambda t, x: foot(x)[0] > 0.0, reason=reason)
+
+
+def ground_section(section, trailing_foot, dependents, ground):
+    """The Poincaré section of a step that landed on ground ``ground`` above the slope
+    line through the old stance foot (along its normal, model length units).
+
+    Right after that footfall the trailing foot (the old stance foot, now the swing
+    foot) lies ``ground`` *below* the new stance foot: the post-impact states satisfy
+    ``trailing_foot(x)[1] = -ground`` with ``trailing_foot(x)[0] < 0`` instead of the
+    slope section's constraint.  The coordinates are the slope section's (``reduce``
+    is ``section.reduce``); ``lift(z)`` starts from ``section.lift(z)`` and moves the
+    state entries ``dependents`` together (the coordinates ``reduce`` drops, which
+    the slope section ties to the others) until the trailing foot is on its level:
+    Newton's method with a central-difference derivative, to rounding.  Where no such
+    configuration exists (a step up higher than the legs can reach, the foot in
+    front), ``lift`` returns NaN.  ``ground = 0`` is ``section`` itself.
+
+    ``trailing_foot(x) -> (x_f, y_f)``: the swing foot's position in the slope frame,
+    stance foot at the origin (model length units), from the generated kinematics.
+    """
+    if ground == 0:
+        return section
+    idx = list(dependents)
+    ground = float(ground)
+    tol = 1e-12 * (1.0 + abs(ground))
+
+    def shifted(x0, phi):
+        y = np.array(x0, dtype=float)
+        y[idx] += phi
+        return y
+
+    def level(x0, phi):  # height of the trailing foot above its level
+        return trailing_foot(shifted(x0, phi))[1] + ground
+
+    def on_level(x0, phi):  # the root of a footfall: on the level, behind the stance foot
+        y = shifted(x0, phi)
+        return abs(trailing_foot(y)[1] + ground) <= tol and trailing_foot(y)[0] < 0.0
+
+    def newton(x0, h=1e-6):
+        phi = 0.0
+        f = level(x0, phi)
+        for _ in range(40):
+            slope = (level(x0, phi + h) - level(x0, phi - h)) / (2 * h)
+            if not (math.isfinite(f) and math.isfinite(slope)) or slope == 0.0:
+                return None
+            step = f / slope
+            phi -= step
+            f = level(x0, phi)
+            if abs(step) <= 1e-15 * (1.0 + abs(phi)):
+                break
+        return phi if math.isfinite(phi) and on_level(x0, phi) else None
+
+    def scan(x0, dphi=0.1, reach=math.pi):
+        # Newton fails or lands in front where the slope section's configuration is
+        # far from the footfall (a trailing foot beside or in front of the stance foot:
+        # the level's height has a minimum there, and roots in front).  March the foot
+        # backwards through half a turn and take the first crossing of its level
+        # behind the stance foot, bracketed.
+        from scipy.optimize import brentq
+
+        ahead = trailing_foot(shifted(x0, 1e-6))[0] - trailing_foot(shifted(x0, -1e-6))[0]
+        back = -1.0 if ahead > 0 else 1.0
+        a, fa = 0.0, level(x0, 0.0)
+        for k in range(1, int(round(reach / dphi)) + 1):
+            b = back * k * dphi
+            fb = level(x0, b)
+            if not (math.isfinite(fa) and math.isfinite(fb)):
+                return None
+            if fa * fb < 0.0 or fb == 0.0:
+                phi = b if fb == 0.0 else brentq(lambda v: level(x0, v), a, b, xtol=1e-15, rtol=1e-15)
+                if on_level(x0, phi):
+                    return phi
+            a, fa = b, fb
+        return None
+
+    def lift(z):
+        x0 = np.asarray(section.lift(z), dtype=float)
+        phi = newton(x0)
+        phi = scan(x0) if phi is None else phi
+        return np.full(x0.shape, np.nan) if phi is None else shifted(x0, phi)
+
+    return Section(section.names, section.reduce, lift)
 
 
 class Walker:
@@ -143,9 +225,11 @@ class Walker:
 
         ``ground = 0`` is :attr:`hybrid` itself.  Otherwise the footfall guards fire
         when the swing foot, in front of the stance foot, comes down through the
-        offset ground (:func:`landing_guard`); everything else (the dynamics, the
-        impact map, the falls) is unchanged, the ground is treated as a flat level
-        whose edge is never touched.  Used by the terrain analysis
+        offset ground (:func:`landing_guard`); the dynamics, the impact map and the
+        falls are unchanged, the ground is treated as a flat level whose edge is
+        never touched.  Its ``section`` holds the states right after such a footfall
+        (:func:`ground_section`: the trailing foot ``ground`` below the stance foot),
+        in the slope section's coordinates.  Used by the terrain analysis
         (:func:`~hybridgait.analysis.terrain_step` with ``height``); raises
         ``ValueError`` for a model whose footfalls cannot be offset.
         """

@@ -28,7 +28,7 @@ from ..hybrid import Guard, HybridSystem, Phase, ResetResult, Section, Transitio
 from ..hybrid.impacts import plastic_impact, plastic_impact_jacobian
 from . import _kneed_paper
 from ._generated import kneed_walker as gen
-from .base import Walker, check_nonnegative, check_positive, check_slope, landing_guard
+from .base import Walker, check_nonnegative, check_positive, check_slope, ground_section, landing_guard
 
 __all__ = ["KneedWalker", "PhysicalGait", "gait_branch", "relabel", "STATE", "LOCKED_STATE"]
 
@@ -623,6 +623,9 @@ class KneedWalker(Walker):
         section = Section(("th1", "dth1", "dth2"),
                           reduce=lambda x: np.array([x[0], x[3], x[4]]),
                           lift=lambda z: np.array([z[0], -z[0], -z[0], z[1], z[2], z[2]]))
+        # After a footfall on offset ground the new swing leg is still straight
+        # (th2 = th3, dth2 = dth3); thigh and shank turn together to its level.
+        section = ground_section(section, lambda x: points(x[:3].tolist(), p)[6:8], (1, 2), ground)
         return HybridSystem(STATE, {"unlocked": unlocked, "locked": locked}, transitions,
                             "unlocked", section, signals=self._signals)
 

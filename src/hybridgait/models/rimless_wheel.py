@@ -9,7 +9,7 @@ import numpy as np
 from ..hybrid import Guard, HybridSystem, Phase, ResetResult, Section, Transition
 from ..hybrid.impacts import plastic_impact, plastic_impact_jacobian
 from ._generated import rimless_wheel as gen
-from .base import Walker, check_nonnegative, check_positive, check_slope, landing_guard
+from .base import Walker, check_nonnegative, check_positive, check_slope, ground_section, landing_guard
 
 __all__ = ["RimlessWheel"]
 
@@ -180,6 +180,11 @@ class RimlessWheel(Walker):
                         reset_jacobian=lambda t, x: self.spoke_strike_jacobian(x))
         sec = Section(("dth",), reduce=lambda x: np.array([x[1]]),
                       lift=lambda z: np.array([a, z[0]]))
+        # After a strike on offset ground the rear spoke (at th - 2 alpha, its tip at
+        # l (sin(th - 2a) - sin th, cos th - cos(th - 2a))) ends on the old level.
+        rear = lambda x: (self.l * (math.sin(x[0] - 2 * a) - math.sin(x[0])),  # noqa: E731
+                          self.l * (math.cos(x[0]) - math.cos(x[0] - 2 * a)))
+        sec = ground_section(sec, rear, (0,), ground)
         return HybridSystem(self.state_names, {"roll": roll}, (tr,), "roll", sec)
 
     def default_guess(self) -> np.ndarray:
