@@ -85,7 +85,8 @@ def test_a_footfall_that_no_configuration_reaches_has_no_lift():
     x = up.lift(np.array([0.2, -1.0, -0.5]))
     assert trailing_foot(m, x)[1] == pytest.approx(-0.01, abs=1e-13) and trailing_foot(m, x)[0] < 0
     down = m.hybrid_on_ground(-0.002).section
-    for th in (0.0, -0.004, 0.3, -0.3):
+    # 1e-4 and 1e-5: a start so flat that Newton's first step throws the leg turns away
+    for th in (0.0, 1e-4, 1e-5, -0.004, 0.3, -0.3):
         x = down.lift(np.array([th, -1.0, -0.5]))
         x_f, y_f = trailing_foot(m, x)
         assert y_f == pytest.approx(0.002, abs=1e-13) and x_f < 0
@@ -159,6 +160,8 @@ def test_discrete_floor_step_walks_match_closed_form(wheel):
     np.testing.assert_array_equal(fp.failed, failed)
     assert fp.failures >= 6 and fp.sigma == 0 and fp.height_sigma == pytest.approx(WHEEL_TERRAIN.std)
     assert fp.terrain == WHEEL_TERRAIN and "7 floor steps" in repr(fp)
+    same = first_passage(m, cycle, terrain=WHEEL_TERRAIN, sigma=0.0, walkers=12, max_steps=150, seed=4)
+    np.testing.assert_array_equal(same.steps, fp.steps)  # sigma=0 is the nominal slope it walks on
     with pytest.raises(ValueError, match="give the floor steps once"):
         first_passage(m, cycle, terrain=WHEEL_TERRAIN, height_sigma=0.01)
     with pytest.raises(ValueError, match="walks on the nominal slope"):
@@ -186,7 +189,10 @@ def test_failure_probability_is_the_vaulting_condition_on_each_level(wheel):
         np.testing.assert_allclose(r.fail_probability[j][far], (np.abs(w) <= threshold)[far] * 1.0,
                                    rtol=0, atol=1e-14)
     assert r.leave_share == 0.0 and "floor_steps=7" in repr(r)
-    assert "floor steps" in r._repr_html_() and "length" not in r._repr_html_().split("terrain std")[0]
+    html = r._repr_html_()
+    assert "floor steps" in html
+    std_row = html.split("terrain std")[1].split("</tr>")[0]
+    assert f"{WHEEL_TERRAIN.std:.6g}"[:5] in std_row and ">m<" in std_row.replace(" ", "")
 
 
 def test_chain_on_floor_steps_converges_to_the_closed_form_mfpt(wheel):
@@ -263,6 +269,11 @@ def test_compass_chain_on_floor_steps_covers_and_recomputes_its_images(compass, 
     assert 0.2 < ahead.mean() < 0.8
     for j in up:
         assert all(np.isnan(secs[j].lift(z)).all() for z in r.points[ahead][:20])
+        # no state: never reached, and reported as such
+        none = np.array([np.isnan(secs[j].lift(z)).all() for z in r.points])
+        assert np.isnan(r.expected_steps[j, none]).all() and np.isfinite(r.expected_steps[j, ~none]).all()
+        np.testing.assert_allclose(r.leave_probability[j, none], 1.0, rtol=1e-14)
+        assert np.all(r.quasi_stationary[j, none] == 0.0)
     rng = np.random.default_rng(2)
     checked = 0
     for p in rng.choice(np.flatnonzero(~ahead), size=10, replace=False):
@@ -285,14 +296,15 @@ def test_compass_chain_on_floor_steps_covers_and_recomputes_its_images(compass, 
 def test_compass_chain_on_floor_steps_rises_towards_monte_carlo(compass, compass_chain):
     # Refinement raises the MFPT round by round towards a 4000-walker Monte Carlo on
     # the same discrete floor steps (about 8.2 steps), from below (interpolation
-    # smears the boundary of the states that fall, docs/terrain.md).
+    # smears the boundary of the states that fall, docs/terrain.md): after three
+    # rounds from radius 1 within 5 % below its 99 % interval.
     m, cycle = compass
     mc = first_passage(m, cycle, terrain=COMPASS_HEIGHTS, walkers=4000, max_steps=3000, seed=1,
                        backend=_backend())
     lo, hi = mc.mfpt_interval(0.99)
     rounds = [h.mfpt for h in compass_chain.history]
     assert len(rounds) == 4 and all(b > a for a, b in zip(rounds, rounds[1:]))
-    assert 0.9 * lo < compass_chain.mfpt < hi
+    assert 0.95 * lo < compass_chain.mfpt < hi
 
 
 @pytest.mark.slow

@@ -30,11 +30,13 @@ Floor steps
     (``model.hybrid_on_ground(h_j cos(gamma)).section``,
     :func:`~hybridgait.models.base.ground_section`) lifts ``z`` by turning the
     trailing leg until its foot is on that level, behind the stance foot.  Some mesh
-    points have no such configuration on some levels (after a step up the stance leg
-    cannot lean ahead of the vertical: the trailing foot would be in front): those
-    (cell, point) pairs are no state of the chain, and an image's interpolation
-    weights go to its corners that are, scaled to sum to 1 (all of it leaves the mesh
-    if none is).  ``ramps`` below means the terrain's cells, either kind.
+    points have no such configuration on some levels (after a step up of ``g`` the
+    compass gait's stance leg must lean back from the slope normal by at least
+    ``acos(1 - g / l)``, else the trailing foot would be in front): those (cell,
+    point) pairs are no state of the chain (their expected steps are NaN), and an
+    image's interpolation weights go to its corners that are, scaled to sum to 1 (all
+    of it leaves the mesh if none is; with ``interpolation="nearest"``, when its
+    nearest point is none).  ``ramps`` below means the terrain's cells, either kind.
 
 Meshes
     ``mesh=21`` (or one count per coordinate): a rectangular grid around the gait's
@@ -78,7 +80,7 @@ Results
 Accuracy
     The chain is exact for the discretized terrain up to the mesh interpolation;
     refine (more ``refine`` rounds, a finer ``mesh``) until the MFPT stops changing
-    (``MarkovMFPT.history``), and keep ``leave_share`` small.  It uses ``len(terrain.deviations)**2`` step maps per mesh
+    (``MarkovMFPT.history``), and keep ``leave_share`` small.  It uses ``len(terrain.values)**2`` step maps per mesh
     point.
 """
 from __future__ import annotations
@@ -148,8 +150,8 @@ class MarkovMFPT:
         probability that the next step fails; that it leaves the mesh; the
         quasi-stationary distribution (sums to 1; all zeros when some states never
         fail, NaN if its eigenvalue did not converge).  On floor steps, a (cell,
-        point) pair that is no state (module docstring) is never reached; its leave
-        probability is 1 and it costs no step map.
+        point) pair that is no state (module docstring) is never reached: its
+        expected steps are NaN, its leave probability 1, and it costs no step map.
     maps : int
         Step maps computed.
     failed_maps : int
@@ -559,10 +561,13 @@ def _refinement_candidates(chain, images, m, v, bary, located, fraction):
         # d + 1 nearest points about that point's value.
         out = np.flatnonzero(np.count_nonzero(w > 0, axis=1) == 1)
         if out.size and G > d:
+            import warnings
+
             _, nb = bary.tree.query(bary.whiten(Zg[out]), k=d + 1)
-            mn = m[i * G + nb]
-            with np.errstate(invalid="ignore"):
-                e[out] = np.mean(np.abs(mn - mn[:, :1]), axis=1)
+            mn = m[i * G + nb]  # NaN where a neighbour is no state of this cell
+            with np.errstate(invalid="ignore"), warnings.catch_warnings():
+                warnings.simplefilter("ignore", RuntimeWarning)  # all neighbours NaN: no score
+                e[out] = np.nanmean(np.abs(mn - mn[:, :1]), axis=1)
         c = v[good] * chain.prob[i] * np.nan_to_num(e, nan=0.0, posinf=0.0)
         zs.append(Zg[c > 0])
         score.append(c[c > 0])
@@ -737,7 +742,8 @@ def markov_mfpt(model, cycle, *, terrain, mesh="reachable", span=None, span_fact
         if not terrain.std > 0:
             raise ValueError("mesh='reachable' needs ramps of different slopes or floor steps of "
                              "different heights (its metric is the spread they cause); a single one "
-                             "is a deterministic walk, use mesh=21")
+                             "is a deterministic walk (on one floor step, a staircase: "
+                             "find_staircase_gait), or use mesh=21 with span")
         whiten = _whitener(_stationary_cov(model, cycle, terrain, zs, tol), zs)
         bar = progress_bar(total=None, desc="Markov chain: reachable points", unit="point",
                            enabled=progress)
@@ -785,7 +791,9 @@ def markov_mfpt(model, cycle, *, terrain, mesh="reachable", span=None, span_fact
             located = _locate(locator, images)
             T, fail, leave = _transitions(chain, images, located)
             m, lam, q, bound = _solve(T, fail + leave)
-            e0 = _first_step(chain, locator, gait_images, _absent(images))
+            absent = _absent(images)
+            m[absent.ravel()] = np.nan  # no state (floor steps): never reached
+            e0 = _first_step(chain, locator, gait_images, absent)
             first = 1.0 + float(e0[e0 > 0] @ m[e0 > 0])
             # An eigenvalue within rounding of 1 is a state set that (numerically) never
             # fails; NaN when ARPACK did not converge on it.

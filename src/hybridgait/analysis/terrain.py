@@ -564,9 +564,11 @@ class FirstPassage:
     reasons : ndarray of str (N,)
         The message of the step that ended the walk (empty for survivors).
     sigma : float
-        Slope standard deviation (of ``terrain`` when given), rad.
+        Slope standard deviation (of ``terrain`` when it is a DiscreteSlopes; 0 on the
+        nominal slope of a DiscreteHeights), rad.
     height_sigma : float
-        Floor-step standard deviation, model length units (0: ramps only).
+        Floor-step standard deviation, model length units (of ``terrain`` when it is a
+        DiscreteHeights; 0: ramps only, or a DiscreteHeights of one height).
     gamma : float
         The walker's nominal slope ``model.gamma``, rad: the ramps are ``gamma`` plus
         the drawn deviations (whose mean is 0 for Gaussian slopes, ``terrain.mean``
@@ -590,7 +592,8 @@ class FirstPassage:
     #: The DiscreteSlopes (or DiscreteHeights) walked on; None for Gaussian slopes of
     #: ``sigma`` and Gaussian floor steps of ``height_sigma``.
     terrain: object = None
-    #: Standard deviation of the floor steps, model length units (0: ramps only).
+    #: Standard deviation of the floor steps, model length units (0: ramps only, or
+    #: one floor step of a DiscreteHeights).
     height_sigma: float = 0.0
 
     def __post_init__(self):
@@ -847,9 +850,9 @@ def first_passage(model, start, *, sigma=None, terrain=None, height_sigma=0.0, w
         if height_sigma:
             raise ValueError("give the floor steps once: terrain=DiscreteHeights(...) or height_sigma, "
                              "not both")
-        if sigma is not None:
+        if sigma is not None and sigma != 0:
             raise ValueError("terrain=DiscreteHeights(...) walks on the nominal slope; sigma (Gaussian "
-                             "slopes) cannot be added to it")
+                             f"slopes) cannot be added to it, got sigma={sigma!r}")
         draw_height, height_sigma, sigma = terrain.sample, terrain.std, 0.0
         draw = lambda rng, n: np.zeros(n)  # noqa: E731
     else:

@@ -218,6 +218,7 @@ class AsymmetricCompassGait(_legs.PointFootWalker):
                 (lambda t, x, leg=leg: self.heel_strike(x, leg)),
                 ends_step=(leg == 2), footfall=True,
                 reset_jacobian=(lambda t, x, leg=leg: self.heel_strike_jacobian(x, leg))))
-        # A stride ends with leg 2's footfall: its trailing foot is leg 1's.
+        # A stride ends with leg 1's footfall (leg 1 back in stance): its trailing foot
+        # is leg 2's, and the legs are equally long.
         return HybridSystem(_legs.STATE, phases, tuple(transitions), "stance_1",
                             _legs.section(gen, self.p_stance(1), ground))

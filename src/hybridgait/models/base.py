@@ -60,10 +60,16 @@ def ground_section(section, trailing_foot, dependents, ground):
     slope section's constraint.  The coordinates are the slope section's (``reduce``
     is ``section.reduce``); ``lift(z)`` starts from ``section.lift(z)`` and moves the
     state entries ``dependents`` together (the coordinates ``reduce`` drops, which
-    the slope section ties to the others) until the trailing foot is on its level:
-    Newton's method with a central-difference derivative, to rounding.  Where no such
-    configuration exists (a step up higher than the legs can reach, the foot in
-    front), ``lift`` returns NaN.  ``ground = 0`` is ``section`` itself.
+    the slope section ties to the others) until the trailing foot is on its level,
+    behind the stance foot, to rounding: Newton's method (central-difference
+    derivative) from the slope section's configuration, within half a turn of it;
+    where that fails or lands in front (the foot starting beside or ahead of the
+    stance foot, where its height is stationary or has roots in front), a march of
+    the foot backwards through half a turn, in steps of 0.1 rad, to the first
+    crossing of its level behind the stance foot, refined by Brent's method.  Where no
+    such configuration exists within that half turn (a step up with the stance leg
+    too close to the normal, or ahead of it), ``lift`` returns NaN.  ``ground = 0`` is
+    ``section`` itself.
 
     ``trailing_foot(x) -> (x_f, y_f)``: the swing foot's position in the slope frame,
     stance foot at the origin (model length units), from the generated kinematics.
@@ -95,10 +101,12 @@ def ground_section(section, trailing_foot, dependents, ground):
                 return None
             step = f / slope
             phi -= step
+            if not abs(phi) <= math.pi:  # a flat start throws Newton turns away: the scan's case
+                return None
             f = level(x0, phi)
             if abs(step) <= 1e-15 * (1.0 + abs(phi)):
                 break
-        return phi if math.isfinite(phi) and on_level(x0, phi) else None
+        return phi if on_level(x0, phi) else None
 
     def scan(x0, dphi=0.1, reach=math.pi):
         # Newton fails or lands in front where the slope section's configuration is
