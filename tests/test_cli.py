@@ -266,6 +266,34 @@ def test_terrain_chain_matches_the_api(tmp_path):
     assert rc == 2 and "--sigma must be a number > 0" in err
 
 
+def test_terrain_on_floor_steps_matches_the_api():
+    # --floor-steps: Gaussian floor steps of SIGMA (model length units) on the nominal
+    # slope, and with --chain the same discrete floor steps for Monte Carlo and chain.
+    from hybridgait.analysis import DiscreteHeights, first_passage, markov_mfpt
+
+    model = hg.RimlessWheel()
+    cycle = hg.find_limit_cycle(model)
+    rc, out, err = run("terrain", "rimless", "--sigma", "0.01", "--floor-steps", "--walkers", "6",
+                       "--max-steps", "80", "--seed", "3", "--json")
+    assert rc == 0, err
+    doc = json.loads(out)["first_passage"]
+    ref = first_passage(model, cycle, height_sigma=0.01, walkers=6, max_steps=80, seed=3)
+    assert (doc["failures"], doc["attempts"]) == (ref.failures, ref.attempts)
+    assert (doc["terrain"], doc["sigma"], doc["height_sigma"]) == ("floor_steps", 0.0, 0.01)
+    rc, out, err = run("terrain", "rimless", "--sigma", "0.02", "--floor-steps", "--walkers", "6",
+                       "--max-steps", "80", "--chain", "5", "--refine", "1", "--no-progress", "--json")
+    assert rc == 0, err
+    terrain = DiscreteHeights.gaussian(0.02, 5)
+    chain = markov_mfpt(model, cycle, terrain=terrain, refine=1)
+    mc = first_passage(model, cycle, terrain=terrain, walkers=6, max_steps=80)
+    doc = json.loads(out)
+    assert doc["markov_chain"]["mfpt"] == pytest.approx(chain.mfpt, rel=1e-9)
+    assert doc["first_passage"]["attempts"] == mc.attempts
+    assert doc["first_passage"]["height_sigma"] == pytest.approx(terrain.std, rel=1e-12)
+    rc, out, err = run("terrain", "rimless", "--sigma", "-1", "--floor-steps")
+    assert rc == 2 and "model length units of floor height" in err
+
+
 def test_outputs_into_a_missing_directory_are_refused_before_computing(tmp_path):
     rc, out, err = run("cycle", "compass", "--save", tmp_path / "no_such_dir" / "c.json")
     assert rc == 2 and "does not exist" in err and out == ""

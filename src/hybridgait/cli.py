@@ -9,6 +9,7 @@
     hybridgait sweep simplest --grid gamma=0.004:0.015:12 --out table.json
     hybridgait terrain compass --sigma 0.003 --backend fast   # falls on random slopes
     hybridgait terrain compass --sigma 0.0045 --chain 7 --backend fast   # and the Markov chain
+    hybridgait terrain compass --sigma 0.006 --floor-steps --chain 7 --backend fast   # on floor steps
     hybridgait show cycle.json                         # a saved result
 
 Every model parameter is an option (``--gamma 0.05``, ``--mH 12``).  ``--json``
@@ -508,8 +509,9 @@ def cmd_terrain(args, extra):
         raise CliError(f"--radius must be a number > 0 (standard deviations), got {args.radius}")
     if args.refine is not None and args.refine < 0:
         raise CliError(f"--refine must be a number of rounds >= 0, got {args.refine}")
+    what = "model length units of floor height" if args.floor_steps else "rad"
     if not (math.isfinite(args.sigma) and args.sigma > 0):
-        raise CliError(f"--sigma must be a number > 0 (rad), got {args.sigma}")
+        raise CliError(f"--sigma must be a number > 0 ({what}), got {args.sigma}")
     model = build_model(args.model, extra)
     if not getattr(model, "slope_angles", ()):
         raise CliError(f"terrain needs a passive slope walker, not {args.model!r}")
@@ -531,13 +533,16 @@ def cmd_terrain(args, extra):
     if args.chain is not None and not cycle.stable:
         raise CliError("--chain needs a stable gait (its mesh is whitened by the gait's linearization)")
     terrain = chain = None
-    if args.chain is not None:  # Monte Carlo walks the chain's ramps, for a comparison
-        from .analysis.terrain import DiscreteSlopes
+    if args.chain is not None:  # Monte Carlo walks the chain's cells, for a comparison
+        from .analysis.terrain import DiscreteHeights, DiscreteSlopes
 
-        terrain = DiscreteSlopes.gaussian(args.sigma, args.chain)
-    fp = first_passage(model, cycle, sigma=None if terrain else args.sigma, terrain=terrain,
-                       walkers=args.walkers, max_steps=args.max_steps, seed=args.seed,
-                       backend=args.backend, tol=tol)
+        terrain = (DiscreteHeights if args.floor_steps else DiscreteSlopes).gaussian(args.sigma, args.chain)
+    if terrain is not None:
+        ground = {"terrain": terrain}
+    else:
+        ground = {"height_sigma": args.sigma} if args.floor_steps else {"sigma": args.sigma}
+    fp = first_passage(model, cycle, **ground, walkers=args.walkers, max_steps=args.max_steps,
+                       seed=args.seed, backend=args.backend, tol=tol)
     if terrain is not None:
         from .analysis.markov import markov_mfpt
 
@@ -551,7 +556,8 @@ def cmd_terrain(args, extra):
     payload = {"model": _model_json(args.model, model), "cycle": _cycle_json(cycle),
                "gait_sensitivity_norm": _num(gsn) if gsn is not None else None,
                "gait_sensitivity_norm_floor_height": _num(gsn_floor) if gsn_floor is not None else None,
-               "first_passage": {"sigma": fp.sigma, "ramps": args.chain,
+               "first_passage": {"terrain": "floor_steps" if args.floor_steps else "slopes",
+                                 "sigma": fp.sigma, "height_sigma": fp.height_sigma, "ramps": args.chain,
                                  "walkers": fp.walkers, "max_steps": fp.max_steps,
                                  "seed": fp.seed, "failures": fp.failures, "attempts": fp.attempts,
                                  "mfpt": _num(fp.mfpt), "interval_95": [_num(lo), _num(hi)],
@@ -672,11 +678,15 @@ def _parser():
     sp.add_argument("--no-progress", action="store_true", dest="no_progress")
     sp.set_defaults(func=cmd_sweep)
 
-    sp = sub.add_parser("terrain", help="falls on random slopes: mean first-passage time")
+    sp = sub.add_parser("terrain", help="falls on random slopes or floor steps: mean first-passage time")
     common(sp)
     backend(sp)
     sp.add_argument("--sigma", type=float, required=True,
-                    help="standard deviation of each step's slope, rad")
+                    help="standard deviation of each step's slope, rad (of its floor step, model "
+                         "length units, with --floor-steps)")
+    sp.add_argument("--floor-steps", action="store_true", dest="floor_steps",
+                    help="random floor steps on the nominal slope instead of random slopes (--chain: "
+                         "RAMPS equal-probability floor steps)")
     sp.add_argument("--walkers", type=int, default=100, help="walks (default 100)")
     sp.add_argument("--max-steps", type=int, default=1000, dest="max_steps",
                     help="steps after which a walk counts as surviving (default 1000)")
