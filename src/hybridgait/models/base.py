@@ -80,35 +80,41 @@ def ground_section(section, trailing_foot, dependents, ground):
     ground = float(ground)
     tol = 1e-12 * (1.0 + abs(ground))
 
-    def shifted(x0, phi):
-        y = np.array(x0, dtype=float)
-        y[idx] += phi
-        return y
+    class Trial:
+        """``x0`` with its dependents turned by ``phi``, in one reused buffer."""
 
-    def level(x0, phi):  # height of the trailing foot above its level
-        return trailing_foot(shifted(x0, phi))[1] + ground
+        def __init__(self, x0):
+            self.x0, self.y = x0, x0.copy()
 
-    def on_level(x0, phi):  # the root of a footfall: on the level, behind the stance foot
-        y = shifted(x0, phi)
-        return abs(trailing_foot(y)[1] + ground) <= tol and trailing_foot(y)[0] < 0.0
+        def foot(self, phi):
+            for k in idx:
+                self.y[k] = self.x0[k] + phi
+            return trailing_foot(self.y)
 
-    def newton(x0, h=1e-6):
+        def level(self, phi):  # height of the trailing foot above its level
+            return self.foot(phi)[1] + ground
+
+        def on_level(self, phi):  # a footfall's root: on the level, behind the stance foot
+            x_f, y_f = self.foot(phi)
+            return abs(y_f + ground) <= tol and x_f < 0.0
+
+    def newton(t, h=1e-6):
         phi = 0.0
-        f = level(x0, phi)
+        f = t.level(phi)
         for _ in range(40):
-            slope = (level(x0, phi + h) - level(x0, phi - h)) / (2 * h)
+            slope = (t.level(phi + h) - t.level(phi - h)) / (2 * h)
             if not (math.isfinite(f) and math.isfinite(slope)) or slope == 0.0:
                 return None
             step = f / slope
             phi -= step
             if not abs(phi) <= math.pi:  # a flat start throws Newton turns away: the scan's case
                 return None
-            f = level(x0, phi)
+            f = t.level(phi)
             if abs(step) <= 1e-15 * (1.0 + abs(phi)):
                 break
-        return phi if on_level(x0, phi) else None
+        return phi if t.on_level(phi) else None
 
-    def scan(x0, dphi=0.1, reach=math.pi):
+    def scan(t, dphi=0.1, reach=math.pi):
         # Newton fails or lands in front where the slope section's configuration is
         # far from the footfall (a trailing foot beside or in front of the stance foot:
         # the level's height has a minimum there, and roots in front).  March the foot
@@ -116,26 +122,28 @@ def ground_section(section, trailing_foot, dependents, ground):
         # behind the stance foot, bracketed.
         from scipy.optimize import brentq
 
-        ahead = trailing_foot(shifted(x0, 1e-6))[0] - trailing_foot(shifted(x0, -1e-6))[0]
-        back = -1.0 if ahead > 0 else 1.0
-        a, fa = 0.0, level(x0, 0.0)
+        back = -1.0 if t.foot(1e-6)[0] - t.foot(-1e-6)[0] > 0 else 1.0
+        a, fa = 0.0, t.level(0.0)
         for k in range(1, int(round(reach / dphi)) + 1):
             b = back * k * dphi
-            fb = level(x0, b)
+            fb = t.level(b)
             if not (math.isfinite(fa) and math.isfinite(fb)):
                 return None
             if fa * fb < 0.0 or fb == 0.0:
-                phi = b if fb == 0.0 else brentq(lambda v: level(x0, v), a, b, xtol=1e-15, rtol=1e-15)
-                if on_level(x0, phi):
+                phi = b if fb == 0.0 else brentq(t.level, a, b, xtol=1e-15, rtol=1e-15)
+                if t.on_level(phi):
                     return phi
             a, fa = b, fb
         return None
 
     def lift(z):
-        x0 = np.asarray(section.lift(z), dtype=float)
-        phi = newton(x0)
-        phi = scan(x0) if phi is None else phi
-        return np.full(x0.shape, np.nan) if phi is None else shifted(x0, phi)
+        t = Trial(np.asarray(section.lift(z), dtype=float))
+        phi = newton(t)
+        phi = scan(t) if phi is None else phi
+        if phi is None:
+            return np.full(t.x0.shape, np.nan)
+        t.foot(phi)
+        return t.y.copy()
 
     return Section(section.names, section.reduce, lift)
 
