@@ -254,7 +254,7 @@ def test_terrain_chain_matches_the_api(tmp_path):
     assert saved["first_passage"].terrain == terrain and json.loads(out)["first_passage"]["ramps"] == 5
     mc = first_passage(model, cycle, terrain=terrain, walkers=4, max_steps=50)
     np.testing.assert_array_equal(saved["first_passage"].steps, mc.steps)
-    for bad, msg in [(["--chain", "1"], "--chain must be a number of ramps >= 2"),
+    for bad, msg in [(["--chain", "1"], "--chain must be a number of ramps (floor steps) >= 2"),
                      (["--radius", "0.1"], "give --chain RAMPS too"),
                      (["--refine", "2"], "give --chain RAMPS too"),
                      (["--chain", "3", "--refine", "-1"], "--refine must be"),
@@ -266,7 +266,7 @@ def test_terrain_chain_matches_the_api(tmp_path):
     assert rc == 2 and "--sigma must be a number > 0" in err
 
 
-def test_terrain_on_floor_steps_matches_the_api():
+def test_terrain_on_floor_steps_matches_the_api(tmp_path):
     # --floor-steps: Gaussian floor steps of SIGMA (model length units) on the nominal
     # slope, and with --chain the same discrete floor steps for Monte Carlo and chain.
     from hybridgait.analysis import DiscreteHeights, first_passage, markov_mfpt
@@ -281,7 +281,8 @@ def test_terrain_on_floor_steps_matches_the_api():
     assert (doc["failures"], doc["attempts"]) == (ref.failures, ref.attempts)
     assert (doc["terrain"], doc["sigma"], doc["height_sigma"]) == ("floor_steps", 0.0, 0.01)
     rc, out, err = run("terrain", "rimless", "--sigma", "0.02", "--floor-steps", "--walkers", "6",
-                       "--max-steps", "80", "--chain", "5", "--refine", "1", "--no-progress", "--json")
+                       "--max-steps", "80", "--chain", "5", "--refine", "1", "--no-progress", "--json",
+                       "--save", tmp_path / "floor.npz")
     assert rc == 0, err
     terrain = DiscreteHeights.gaussian(0.02, 5)
     chain = markov_mfpt(model, cycle, terrain=terrain, refine=1)
@@ -290,6 +291,10 @@ def test_terrain_on_floor_steps_matches_the_api():
     assert doc["markov_chain"]["mfpt"] == pytest.approx(chain.mfpt, rel=1e-9)
     assert doc["first_passage"]["attempts"] == mc.attempts
     assert doc["first_passage"]["height_sigma"] == pytest.approx(terrain.std, rel=1e-12)
+    assert doc["markov_chain"]["terrain"] == doc["first_passage"]["terrain"] == "floor_steps"
+    saved = hg.load(tmp_path / "floor.npz")
+    assert saved["markov_chain"].terrain == terrain and saved["first_passage"].terrain == terrain
+    assert saved["gait_sensitivity_floor_height"].disturbance == "height"
     rc, out, err = run("terrain", "rimless", "--sigma", "-1", "--floor-steps")
     assert rc == 2 and "model length units of floor height" in err
 

@@ -501,7 +501,7 @@ def cmd_terrain(args, extra):
 
     _check_out(args.save, _RESULT_SUFFIXES, "--save")
     if args.chain is not None and args.chain < 2:
-        raise CliError(f"--chain must be a number of ramps >= 2, got {args.chain}")
+        raise CliError(f"--chain must be a number of ramps (floor steps) >= 2, got {args.chain}")
     if args.chain is None and (args.radius is not None or args.interpolation is not None
                                or args.refine is not None):
         raise CliError("--radius, --refine and --interpolation set the Markov chain: give --chain RAMPS too")
@@ -521,17 +521,20 @@ def cmd_terrain(args, extra):
         _emit(args, {"model": _model_json(args.model, model), "cycle": _cycle_json(cycle)},
               repr(cycle))
         return 1
-    gsn = gs = gsn_floor = None
+    gsn = gs = gs_floor = gsn_floor = None
     if cycle.stable:
         gs = gait_sensitivity(model, cycle, tol=tol, backend=args.backend)
         gsn = gs.norm()
         try:  # Hobbelen and Wisse's floor height variations
-            gsn_floor = gait_sensitivity(model, cycle, disturbance="height", tol=tol,
-                                         backend=args.backend).norm()
+            gs_floor = gait_sensitivity(model, cycle, disturbance="height", tol=tol, backend=args.backend)
+            gsn_floor = gs_floor.norm()
         except ValueError:  # a perturbed floor step did not complete: no norm, the rest runs
-            gsn_floor = None
+            gs_floor = gsn_floor = None
     if args.chain is not None and not cycle.stable:
         raise CliError("--chain needs a stable gait (its mesh is whitened by the gait's linearization)")
+    if args.chain is not None and args.floor_steps and gs_floor is None:
+        raise CliError("--floor-steps --chain needs the gait's floor-height linearization (its mesh is "
+                       "whitened by it), and a perturbed floor step did not complete")
     terrain = chain = None
     if args.chain is not None:  # Monte Carlo walks the chain's cells, for a comparison
         from .analysis.terrain import DiscreteHeights, DiscreteSlopes
@@ -550,8 +553,8 @@ def cmd_terrain(args, extra):
                             interpolation=args.interpolation or "barycentric", tol=tol,
                             backend=args.backend, progress=not args.no_progress)
     if args.save:
-        hg.save({"cycle": cycle, "gait_sensitivity": gs, "first_passage": fp, "markov_chain": chain},
-                args.save)
+        hg.save({"cycle": cycle, "gait_sensitivity": gs, "gait_sensitivity_floor_height": gs_floor,
+                 "first_passage": fp, "markov_chain": chain}, args.save)
     lo, hi = fp.mfpt_interval()
     payload = {"model": _model_json(args.model, model), "cycle": _cycle_json(cycle),
                "gait_sensitivity_norm": _num(gsn) if gsn is not None else None,
@@ -564,7 +567,8 @@ def cmd_terrain(args, extra):
                                  "no_failure": fp.failures == 0,  # then mfpt and the upper end are inf (null)
                                  "interrupted": fp.interrupted}}
     if chain is not None:
-        payload["markov_chain"] = {"ramps": args.chain, "mfpt": _num(chain.mfpt),
+        payload["markov_chain"] = {"terrain": "floor_steps" if args.floor_steps else "slopes",
+                                   "ramps": args.chain, "mfpt": _num(chain.mfpt),
                                    "metastable_mfpt": _num(chain.metastable_mfpt),
                                    "mesh_size": chain.mesh_size, "radius": chain.radius,
                                    "refinements": chain.refinements,
@@ -692,7 +696,8 @@ def _parser():
                     help="steps after which a walk counts as surviving (default 1000)")
     sp.add_argument("--seed", type=int, default=0, help="walk i draws from the stream (seed, i) (default 0)")
     sp.add_argument("--chain", type=int, metavar="RAMPS",
-                    help="walk RAMPS (>= 2) equal-probability ramps of the normal distribution "
+                    help="walk RAMPS (>= 2) equal-probability ramps (floor steps, with "
+                         "--floor-steps) of the normal distribution "
                          "of SIGMA instead of Gaussian slopes, and add the Markov-chain MFPT of "
                          "Byl and Tedrake on them (reachable-set mesh)")
     sp.add_argument("--radius", type=float, default=None,

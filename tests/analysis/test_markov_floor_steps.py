@@ -14,7 +14,7 @@ keeps the section's coordinates and lifts them onto each floor step's own sectio
   reproduces the rimless wheel's closed form walk by walk, and the chain converges to
   its MFPT; its failure probabilities are the closed form's vaulting condition;
 - the compass gait's chain rises towards the Monte Carlo MFPT as it is refined, covers
-  every image, and recomputes its failure probabilities with the public terrain step.
+  the images of sampled states, and recomputes its failure probabilities with the public terrain step.
 """
 import math
 
@@ -76,7 +76,7 @@ def test_post_impact_states_lie_on_the_floor_step_section(gait, h):
 def test_a_footfall_that_no_configuration_reaches_has_no_lift():
     # The compass gait's trailing foot is l (cos th_sw - cos th_st) below the stance
     # foot: a step up of g needs cos th_st <= 1 - g / l.  With the stance leg
-    # vertical, only a step down lands, and its trailing foot is behind: the lift
+    # along the slope normal, only a step down lands, and its trailing foot is behind: the lift
     # finds it where Newton's method from the slope section (th_sw = -th_st, the
     # foot beside the stance foot, where its height is stationary) cannot.
     m = hg.CompassGait()
@@ -249,7 +249,7 @@ def test_compass_chain_on_floor_steps_covers_and_recomputes_its_images(compass, 
     # Every sampled chain state's image, recomputed with the public terrain step from
     # the state lifted onto its own floor step's section, is within the radius of a
     # mesh point, and the chain's failure probability is the direct steps'.  Half of
-    # the mesh has the stance leg ahead of the vertical: on a step up no footfall
+    # the mesh has the stance leg ahead of the slope normal: on a step up no footfall
     # reaches those points (their trailing foot would be in front), and the chain
     # gives them no weight, so that next to nothing leaves the mesh.
     from scipy.spatial import cKDTree
@@ -291,6 +291,17 @@ def test_compass_chain_on_floor_steps_covers_and_recomputes_its_images(compass, 
             assert r.fail_probability[j, p] == pytest.approx(fails, abs=1e-12)
             checked += 1
     assert checked == 20
+
+
+@pytest.mark.parametrize("suffix", [".json", ".npz"])
+def test_a_chain_with_no_state_points_round_trips_on_disk(compass_chain, tmp_path, suffix):
+    # NaN expected steps (the no-state pairs) survive both formats.
+    r = compass_chain
+    assert np.isnan(r.expected_steps).any()
+    hg.save(r, tmp_path / f"chain{suffix}")
+    back = hg.load(tmp_path / f"chain{suffix}")
+    np.testing.assert_array_equal(back.expected_steps, r.expected_steps)  # NaN where NaN
+    assert back.terrain == COMPASS_HEIGHTS and back.mfpt == r.mfpt and back.history == r.history
 
 
 def test_compass_chain_on_floor_steps_rises_towards_monte_carlo(compass, compass_chain):

@@ -32,7 +32,8 @@ Floor steps
     trailing leg until its foot is on that level, behind the stance foot.  Some mesh
     points have no such configuration on some levels (after a step up of ``g`` the
     compass gait's stance leg must lean back from the slope normal by at least
-    ``acos(1 - g / l)``, else the trailing foot would be in front): those (cell,
+    ``acos(1 - g / l)``: closer to the normal no configuration reaches the level,
+    ahead of it the trailing foot would be in front): those (cell,
     point) pairs are no state of the chain (their expected steps are NaN), and an
     image's interpolation weights go to its corners that are, scaled to sum to 1 (all
     of it leaves the mesh if none is; with ``interpolation="nearest"``, when its
@@ -94,8 +95,8 @@ import numpy as np
 from ..hybrid.simulate import check_options, check_positive_number
 from ..hybrid.tolerances import resolve_tol
 from .step_map import step_map
-from .terrain import (DiscreteHeights, DiscreteSlopes, _check_count, _check_cycle_model, _check_model,
-                      _OnGround, gait_sensitivity)
+from .terrain import (DiscreteHeights, DiscreteSlopes, _check_count, _check_cycle_model,
+                      _check_floor_steps, _check_model, _OnGround, gait_sensitivity)
 
 __all__ = ["MarkovMFPT", "MeshRound", "markov_mfpt"]
 
@@ -228,7 +229,9 @@ class MarkovMFPT:
     def leave_share(self) -> float:
         """Share of the quasi-stationary failure rate that is the mesh being left
         rather than a fall: mesh error, keep it small (a rectangular mesh: enlarge
-        ``span``; a reachable-set mesh: raise ``max_points``)."""
+        ``span``; a reachable-set mesh: raise ``max_points``; on floor steps it also
+        holds images next to points that are no state of their cell, which a smaller
+        ``radius`` or more ``refine`` rounds reduce)."""
         q = self.quasi_stationary
         if not q.any():  # no quasi-stationary distribution: nothing fails
             return 0.0
@@ -339,8 +342,8 @@ class _Chain:
         """``z'`` of every (next cell ``i``, last cell ``j``, point ``p``) from the mesh
         points ``Z`` (P, d): shape ``(ramps, ramps, P, d)``, NaN for steps that fail,
         ``inf`` (and no step map) where point ``p`` is no state after landing on cell
-        ``j`` (its section's ``lift`` is NaN: a floor step up that no configuration
-        near ``p`` has landed on)."""
+        ``j`` (its section's ``lift`` is NaN: no configuration with coordinates ``p``
+        has its trailing foot on that floor step's old level, behind)."""
         R, (P, d) = self.ramps, Z.shape
         out = np.full((R, R, P, d), np.nan)
         lifted = np.array([[self.sections[j].lift(z) for z in Z] for j in range(R)])  # (R, P, n)
@@ -558,16 +561,18 @@ def _refinement_candidates(chain, images, m, v, bary, located, fraction):
             interp = np.sum(np.where(w > 0, w * mc, 0.0), axis=1)
             e = np.sum(np.where(w > 0, w * np.abs(mc - interp[:, None]), 0.0), axis=1)
         # Outside the hull an image goes to its nearest point: the spread of m over its
-        # d + 1 nearest points about that point's value.
+        # d + 1 nearest points about that point's value (on floor steps, about the
+        # nearest that is a state of this cell; the others, NaN, left out).
         out = np.flatnonzero(np.count_nonzero(w > 0, axis=1) == 1)
         if out.size and G > d:
             import warnings
 
             _, nb = bary.tree.query(bary.whiten(Zg[out]), k=d + 1)
             mn = m[i * G + nb]  # NaN where a neighbour is no state of this cell
+            ref = mn[np.arange(len(mn)), np.argmax(np.isfinite(mn), axis=1)][:, None]
             with np.errstate(invalid="ignore"), warnings.catch_warnings():
                 warnings.simplefilter("ignore", RuntimeWarning)  # all neighbours NaN: no score
-                e[out] = np.nanmean(np.abs(mn - mn[:, :1]), axis=1)
+                e[out] = np.nanmean(np.abs(mn - ref), axis=1)
         c = v[good] * chain.prob[i] * np.nan_to_num(e, nan=0.0, posinf=0.0)
         zs.append(Zg[c > 0])
         score.append(c[c > 0])
@@ -675,9 +680,10 @@ def markov_mfpt(model, cycle, *, terrain, mesh="reachable", span=None, span_fact
         (multilinear on a grid, barycentric on the reachable set; linear in 1-D), or
         all of it to the nearest mesh point (per coordinate on a grid, in the whitened
         metric on the reachable set).  Interpolation smears the boundary of the
-        states that fall and has underestimated the MFPT in every case measured, by
-        less as the mesh is refined; "nearest" has been closer at equal cost but
-        not monotone in the mesh (``docs/terrain.md``).
+        states that fall and has underestimated the MFPT in every case measured on
+        ramps, by less as the mesh is refined (on floor steps the refined chain has
+        also ended a little above Monte Carlo, within its interval); "nearest" has
+        been closer at equal cost but not monotone in the mesh (``docs/terrain.md``).
     backend : {"scipy", "fast"}
         ``"fast"`` runs each ramp's maps as one compiled batch.  The chain costs
         ``ramps^2`` maps per mesh point: 7 ramps on a 21^3 mesh are 450 000 maps, about
@@ -702,9 +708,7 @@ def markov_mfpt(model, cycle, *, terrain, mesh="reachable", span=None, span_fact
         raise ValueError("cycle must be a converged period-one LimitCycle")
     _check_cycle_model(model, cycle)
     if isinstance(terrain, DiscreteHeights):
-        if not getattr(model, "offset_ground", False):
-            raise ValueError(f"terrain: {type(model).__name__} cannot land on floor steps "
-                             "(DiscreteHeights needs a passive slope walker)")
+        _check_floor_steps(model)
     elif not abs(model.gamma) + max(map(abs, terrain.deviations)) < math.pi / 2:
         raise ValueError("terrain: every ramp must have a slope in (-pi/2, pi/2) rad")
     _check_count("workers", workers)

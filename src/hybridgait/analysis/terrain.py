@@ -84,6 +84,13 @@ def _check_model(model):
                          "angles): terrain analysis needs a passive slope walker")
 
 
+def _check_floor_steps(model):
+    """Refuse, early, a walker whose footfalls cannot be offset (floor steps)."""
+    if not getattr(model, "offset_ground", False):
+        raise ValueError(f"{type(model).__name__} cannot land on floor steps (its footfall guards "
+                         "cannot be offset: Walker.hybrid_on_ground)")
+
+
 def _check_cycle_model(model, cycle, name="cycle"):
     """A LimitCycle that knows its model must be a gait of ``model`` (a cycle found at
     another slope would be linearized, or walked from, at the wrong gait)."""
@@ -545,12 +552,15 @@ def gait_sensitivity_norm(model, cycle, *, indicators=INDICATORS, **kwargs) -> f
 
 @dataclass(frozen=True)
 class FirstPassage:
-    """Monte Carlo first-passage times of walks on random slopes.
+    """Monte Carlo first-passage times of walks on random slopes and floor steps.
 
     Walker ``i`` walks on slopes ``gamma + sigma * z`` with ``z`` the standard normal
-    stream of ``numpy.random.default_rng([seed, i])``, one draw per step, so a walk
-    is reproducible from ``(seed, i)`` alone, on either backend; with floor steps, on
-    heights ``height_sigma * z'`` from the stream ``default_rng([seed, i, 1])``.
+    stream of ``numpy.random.default_rng([seed, i])``, one draw per step (a
+    DiscreteSlopes ``terrain``: one uniform number per step), so a walk is
+    reproducible from ``(seed, i)`` alone, on either backend; with floor steps, on
+    heights ``height_sigma * z'`` from the stream ``default_rng([seed, i, 1])`` (a
+    DiscreteHeights ``terrain``: drawn with its ``sample`` from that stream, on the
+    nominal slope).
 
     Attributes
     ----------
@@ -572,7 +582,7 @@ class FirstPassage:
     gamma : float
         The walker's nominal slope ``model.gamma``, rad: the ramps are ``gamma`` plus
         the drawn deviations (whose mean is 0 for Gaussian slopes, ``terrain.mean``
-        otherwise).
+        for a DiscreteSlopes; none with a DiscreteHeights).
     max_steps, seed : int
     interrupted : bool
         The run was stopped (``KeyboardInterrupt``) and these are partial results:
@@ -839,6 +849,8 @@ def first_passage(model, start, *, sigma=None, terrain=None, height_sigma=0.0, w
         raise ValueError(f"height_sigma must be a finite number >= 0 (floor step standard deviation, "
                          f"model length units), got {height_sigma!r}")
     height_sigma = float(height_sigma)
+    if height_sigma or isinstance(terrain, DiscreteHeights):
+        _check_floor_steps(model)
     if terrain is not None and not isinstance(terrain, (DiscreteSlopes, DiscreteHeights)):
         raise ValueError(f"terrain must be a DiscreteSlopes or a DiscreteHeights, got "
                          f"{type(terrain).__name__}")
@@ -850,9 +862,9 @@ def first_passage(model, start, *, sigma=None, terrain=None, height_sigma=0.0, w
         if height_sigma:
             raise ValueError("give the floor steps once: terrain=DiscreteHeights(...) or height_sigma, "
                              "not both")
-        if sigma is not None and sigma != 0:
-            raise ValueError("terrain=DiscreteHeights(...) walks on the nominal slope; sigma (Gaussian "
-                             f"slopes) cannot be added to it, got sigma={sigma!r}")
+        if sigma is not None and (isinstance(sigma, bool) or sigma != 0):
+            raise ValueError("terrain=DiscreteHeights(...) walks on the nominal slope: sigma must be "
+                             f"None or 0 (Gaussian slopes cannot be added to it), got {sigma!r}")
         draw_height, height_sigma, sigma = terrain.sample, terrain.std, 0.0
         draw = lambda rng, n: np.zeros(n)  # noqa: E731
     else:
