@@ -96,7 +96,7 @@ from ..hybrid.simulate import check_options, check_positive_number
 from ..hybrid.tolerances import resolve_tol
 from .step_map import step_map
 from .terrain import (DiscreteHeights, DiscreteSlopes, _check_count, _check_cycle_model,
-                      _check_floor_steps, _check_model, _OnGround, gait_sensitivity)
+                      _check_discrete_terrain, _check_model, _length_unit, _OnGround, gait_sensitivity)
 
 __all__ = ["MarkovMFPT", "MeshRound", "markov_mfpt"]
 
@@ -239,18 +239,14 @@ class MarkovMFPT:
         return leave / (fall + leave) if fall + leave > 0 else 0.0
 
     def _terrain_unit(self):
-        if isinstance(self.terrain, DiscreteSlopes):
-            return "rad"
-        from .._display import units_of
-
-        return units_of(self.model)[1] if self.model is not None else "length units"
+        return "rad" if isinstance(self.terrain, DiscreteSlopes) else _length_unit(self.model)
 
     def _repr_html_(self):
         from .._display import html_table
 
         rows = [("MFPT from the gait", self.mfpt, "steps"),
                 ("metastable MFPT", self.metastable_mfpt, "steps"),
-                ("eigenvalue", self.eigenvalue, ""), (self.terrain._what, str(len(self.terrain.values)), ""),
+                ("eigenvalue", self.eigenvalue, ""), (self.terrain.kind, str(len(self.terrain.values)), ""),
                 ("terrain std", self.terrain.std, self._terrain_unit()),
                 ("mesh", self._mesh_text(" x "), ""), ("interpolation", self.interpolation, ""),
                 ("leave_share", self.leave_share, ""), ("solve_error", self.solve_error, "relative"),
@@ -270,7 +266,7 @@ class MarkovMFPT:
         if self.interpolation == "nearest":
             mesh += ", nearest"
         return (f"MarkovMFPT(mfpt={self.mfpt:.6g} steps, metastable_mfpt={self.metastable_mfpt:.6g} steps, "
-                f"{self.terrain._what.replace(' ', '_')}={len(self.terrain.values)}, mesh={mesh} on "
+                f"{self.terrain.kind.replace(' ', '_')}={len(self.terrain.values)}, mesh={mesh} on "
                 f"{self.section_names}, "
                 f"leave_share={self.leave_share:.3g}, solve_error={self.solve_error:.2g}, maps={self.maps})")
 
@@ -347,10 +343,11 @@ class _Chain:
         R, (P, d) = self.ramps, Z.shape
         out = np.full((R, R, P, d), np.nan)
         lifted = np.array([[self.sections[j].lift(z) for z in Z] for j in range(R)])  # (R, P, n)
-        exists = np.all(np.isfinite(lifted), axis=2).ravel()
+        states = np.all(np.isfinite(lifted), axis=2)  # (R, P): which (cell, point) pairs exist
+        exists = states.ravel()
         for i in range(R):
             starts = np.concatenate([np.array([self.model.on_ramp(x, self.dev[i] - self.dev[j]) if ok
-                                               else x for x, ok in zip(lifted[j], exists[j * P:])])
+                                               else x for x, ok in zip(lifted[j], states[j])])
                                      for j in range(R)])
             post, nf = np.full(starts.shape, np.nan), 0
             if exists.any():
@@ -702,15 +699,10 @@ def markov_mfpt(model, cycle, *, terrain, mesh="reachable", span=None, span_fact
 
     _check_model(model)
     check_options(backend)
-    if not isinstance(terrain, (DiscreteSlopes, DiscreteHeights)):
-        raise ValueError(f"terrain must be a DiscreteSlopes or a DiscreteHeights, got {type(terrain).__name__}")
+    _check_discrete_terrain(model, terrain)
     if not (getattr(cycle, "success", False) and getattr(cycle, "period", 0) == 1):
         raise ValueError("cycle must be a converged period-one LimitCycle")
     _check_cycle_model(model, cycle)
-    if isinstance(terrain, DiscreteHeights):
-        _check_floor_steps(model)
-    elif not abs(model.gamma) + max(map(abs, terrain.deviations)) < math.pi / 2:
-        raise ValueError("terrain: every ramp must have a slope in (-pi/2, pi/2) rad")
     _check_count("workers", workers)
     if interpolation not in ("barycentric", "nearest"):
         raise ValueError(f"interpolation must be 'barycentric' or 'nearest', got {interpolation!r}")

@@ -91,6 +91,25 @@ def _check_floor_steps(model):
                          "cannot be offset: Walker.hybrid_on_ground)")
 
 
+def _check_discrete_terrain(model, terrain):
+    """A DiscreteSlopes whose every ramp is walkable, or a DiscreteHeights for a walker
+    that lands on floor steps (:func:`first_passage`, :func:`~hybridgait.analysis.markov_mfpt`)."""
+    if isinstance(terrain, DiscreteHeights):
+        _check_floor_steps(model)
+    elif not isinstance(terrain, DiscreteSlopes):
+        raise ValueError(f"terrain must be a DiscreteSlopes or a DiscreteHeights, got {type(terrain).__name__}")
+    elif not abs(model.gamma) + max(map(abs, terrain.deviations)) < math.pi / 2:
+        raise ValueError("terrain: every ramp must have a slope in (-pi/2, pi/2) rad, got "
+                         f"gamma = {model.gamma!r} with deviations up to {max(map(abs, terrain.deviations))!r}")
+
+
+def _length_unit(model):
+    """The model's length unit, for displays ("length units" without a model)."""
+    from .._display import units_of
+
+    return units_of(model)[1] if model is not None else "length units"
+
+
 def _check_cycle_model(model, cycle, name="cycle"):
     """A LimitCycle that knows its model must be a gait of ``model`` (a cycle found at
     another slope would be linearized, or walked from, at the wrong gait)."""
@@ -629,10 +648,7 @@ class FirstPassage:
         if isinstance(self.terrain, DiscreteHeights):
             text += f", terrain={len(self.terrain.heights)} floor steps"
         if self.height_sigma:
-            from .._display import units_of
-
-            unit = units_of(self.model)[1] if self.model is not None else "length units"
-            text += f", floor steps std {self.height_sigma:.6g} {unit}"
+            text += f", floor steps std {self.height_sigma:.6g} {_length_unit(self.model)}"
         return text
 
     def _repr_html_(self):
@@ -712,6 +728,11 @@ class _Discrete:
     draw from."""
 
     _field, _unit, _what = "deviations", "rad", "ramps"
+
+    @property
+    def kind(self) -> str:
+        """What the cells are: ``"ramps"`` or ``"floor steps"``."""
+        return self._what
 
     @property
     def values(self) -> np.ndarray:
@@ -849,11 +870,10 @@ def first_passage(model, start, *, sigma=None, terrain=None, height_sigma=0.0, w
         raise ValueError(f"height_sigma must be a finite number >= 0 (floor step standard deviation, "
                          f"model length units), got {height_sigma!r}")
     height_sigma = float(height_sigma)
-    if height_sigma or isinstance(terrain, DiscreteHeights):
+    if terrain is not None:
+        _check_discrete_terrain(model, terrain)
+    if height_sigma:
         _check_floor_steps(model)
-    if terrain is not None and not isinstance(terrain, (DiscreteSlopes, DiscreteHeights)):
-        raise ValueError(f"terrain must be a DiscreteSlopes or a DiscreteHeights, got "
-                         f"{type(terrain).__name__}")
     draw_height = None
     if height_sigma:
         def draw_height(rng, n):
@@ -874,9 +894,6 @@ def first_passage(model, start, *, sigma=None, terrain=None, height_sigma=0.0, w
             raise ValueError("give exactly one of sigma (Gaussian slopes) and terrain (DiscreteSlopes), "
                              "or floor steps alone (height_sigma > 0 or terrain=DiscreteHeights(...))")
     if isinstance(terrain, DiscreteSlopes):
-        if not abs(model.gamma) + max(map(abs, terrain.deviations)) < math.pi / 2:
-            raise ValueError("terrain: every ramp must have a slope in (-pi/2, pi/2) rad, got "
-                             f"gamma = {model.gamma!r} with deviations up to {max(map(abs, terrain.deviations))!r}")
         draw = terrain.sample
         sigma = terrain.std
     elif terrain is None:

@@ -582,13 +582,14 @@ class KneedWalker(Walker):
         # strike); behind the stance foot it is foot scuffing, which the point-foot model
         # ignores (McGeer 1990).  At step start the foot is on the ground behind: unarmed.
         early_reason = "swing foot hits the ground in front of the stance foot before knee strike"
+        # self.swing_foot(x) without the arrays (guards and lifts call it often)
+        foot = lambda x: points(x[:3].tolist(), p)[6:8]  # noqa: E731
         if ground == 0:
             early = Guard("early_heel_strike", lambda t, x: points(x[:3].tolist(), p)[7], direction=-1,
                           kind="invalid", armed=lambda t, x: points(x[:3].tolist(), p)[6] > 0.0,
                           reason=early_reason)
         else:  # the same guard on the offset ground (Walker.hybrid_on_ground)
-            early = landing_guard("early_heel_strike", lambda x: points(x[:3].tolist(), p)[6:8],
-                                  ground, early_reason, kind="invalid")
+            early = landing_guard("early_heel_strike", foot, ground, early_reason, kind="invalid")
         un_lift = Guard("stance_lift_off", un_normal, direction=-1, kind="invalid",
                         reason="stance foot normal force vanishes (the foot would lift off)")
         # Heel strike with the knee locked: the foot height is
@@ -625,7 +626,7 @@ class KneedWalker(Walker):
                           lift=lambda z: np.array([z[0], -z[0], -z[0], z[1], z[2], z[2]]))
         # After a footfall on offset ground the new swing leg is still straight
         # (th2 = th3, dth2 = dth3); thigh and shank turn together to its level.
-        section = ground_section(section, lambda x: points(x[:3].tolist(), p)[6:8], (1, 2), ground)
+        section = ground_section(section, foot, (1, 2), ground)
         return HybridSystem(STATE, {"unlocked": unlocked, "locked": locked}, transitions,
                             "unlocked", section, signals=self._signals)
 
