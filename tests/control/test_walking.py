@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 
 import hybridgait as hg
+from hybridgait.control import FiniteTimeLaw, PDLaw, TwistingLaw
 from hybridgait.control import (PAPER_GAINS, SingularDecouplingError, TwistingWalkingController,
                                 WalkingOutputs, linearizing_torques)
 from hybridgait.control.scenarios import inertia_error, paper_controller, paper_push, perturbed_model
@@ -66,7 +67,7 @@ def test_scalar_closed_loop_matches_the_general_formulas():
     ctrl = TwistingWalkingController(ROBOT)
     err = TwistingWalkingController(ROBOT, controller_model=perturbed_model(ROBOT, 0.01))
     assert ctrl.scalar_closed_loop().exact and not err.scalar_closed_loop().exact
-    assert TwistingWalkingController(ROBOT, law=hg.control.PDLaw()).scalar_closed_loop() is None
+    assert TwistingWalkingController(ROBOT, law=PDLaw()).scalar_closed_loop() is None
     for _ in range(20):
         x = np.concatenate([RNG.uniform(-0.5, 0.5, 6), RNG.normal(size=6)])
         y, dy, Jh, bias = ctrl.outputs._evaluate_points(ROBOT, x[:6], x[6:])
@@ -314,3 +315,94 @@ def test_controller_attributes_are_read_only():
     assert doubled.gain_scale == 2.0 and ctrl.gain_scale == 1.0
     assert not np.allclose(doubled.torques(0.0, x), tau)
     np.testing.assert_array_equal(ctrl.torques(0.0, x), tau)
+
+
+def test_a_gain_array_changed_after_construction_leaves_the_controller_as_built():
+    """The closed loop is derived from the gains once: a law keeps read-only copies of
+    the arrays it was given, so changing the caller's array changes neither the law nor
+    the torques (it used to change the law's array and not the derived loop)."""
+    g = np.array(PAPER_GAINS, float)
+    ctrl = TwistingWalkingController(ROBOT, gains=(g, g))
+    x = ctrl.start_state()
+    tau = ctrl.torques(0.0, x)
+    g *= 2.0
+    np.testing.assert_array_equal(ctrl.law.k1, PAPER_GAINS)
+    np.testing.assert_array_equal(ctrl.torques(0.0, x), tau)
+    with pytest.raises(ValueError, match="read-only"):
+        ctrl.law.k1[0] = 1.0
+
+
+@pytest.mark.parametrize("make, match", [
+    (lambda: TwistingWalkingController(ROBOT, gains=2.5), "gains must be a pair"),
+    (lambda: TwistingWalkingController(ROBOT, gains=PAPER_GAINS), "gains must be a pair"),
+    (lambda: TwistingWalkingController(ROBOT, law=FiniteTimeLaw((1.0, 2.0, 3.0), (1.0, 2.0, 3.0))),
+     r"FiniteTimeLaw.k1 must be a scalar or 6 values"),
+    (lambda: FiniteTimeLaw(k1=()), "k1 must be a positive number"),
+    (lambda: FiniteTimeLaw(k1=(1.0, 2.0, 3.0)), "all of one length"),
+    (lambda: TwistingLaw(r1=(3.0, 3.0, 3.0), r2=(1.0,) * 6), "all of one length"),
+])
+def test_malformed_gains_are_refused_with_their_name(make, match):
+    with pytest.raises(ValueError, match=match):
+        make()
+
+
+def test_the_pd_law_has_no_smoothing_parameter():
+    """PDLaw is continuous: ``smoothing`` is fixed at 0 (the compiled backend reads it),
+    neither an argument nor a parameter a continuation could follow to no effect."""
+    law = PDLaw()
+    assert law.smoothing == 0.0
+    with pytest.raises(TypeError):
+        PDLaw(smoothing=1.0)
+    assert TwistingWalkingController(ROBOT, law=law).law_parameters() == ("kp", "kd", "gain_scale")
+
+
+def test_an_incomplete_controller_is_refused_before_the_run():
+    class TorquesOnly:
+        n_states = 0
+
+        def torques(self, t, x, w):
+            return np.zeros(6)
+
+    with pytest.raises(ValueError, match="lacks decoupling_determinant"):
+        hg.simulate(ROBOT, TwistingWalkingController(ROBOT).start_state(), controller=TorquesOnly())
+
+
+def test_a_push_on_the_support_foot_is_refused():
+    """The support foot is flat and at rest: a force on it goes into the ground (its
+    Jacobian is zero), and the foot's moment balance would not see it."""
+    ctrl = TwistingWalkingController(ROBOT)
+    for point in ("support_toe", "support_heel", "support_ankle"):
+        push = hg.hybrid.forces.ExternalForce(point, (0.0, -500.0), t_start=0.1, duration=0.1)
+        with pytest.raises(ValueError, match="support foot"):
+            hg.simulate(ROBOT, ctrl.start_state(), controller=ctrl, disturbances=[push])
+
+
+def test_a_nan_pre_impact_state_is_not_a_valid_impact():
+    x = TwistingWalkingController(ROBOT).start_state().copy()
+    x[7] = np.nan
+    r = ROBOT.heel_strike(x)
+    assert not r.ok and "not finite" in r.reason
+
+
+@pytest.mark.parametrize("backend", ["scipy", "fast"])
+def test_a_start_state_that_breaks_contact_is_invalid_at_once(backend):
+    """The contact guards see the conditions being crossed, so a start state already
+    outside them (the CoP past the heel under the controller's torques) used to run
+    to "completed": it ends at once, with the reason, on both backends and in the
+    step map; a start inside a push window is checked with the push."""
+    if backend == "fast":
+        pytest.importorskip("numba")
+    ctrl = TwistingWalkingController(ROBOT)
+    x0 = ctrl.start_state().copy()
+    x0[6] = 0.8
+    traj = hg.simulate(ROBOT, x0, steps=1, controller=ctrl, tol=TOL, backend=backend)
+    assert traj.status == "invalid" and "the start state" in traj.message and "CoP" in traj.message
+    assert traj.steps == 0 and len(traj.t) == 1 and not traj.signals["contact_ok"][0]
+    sm = hg.step_map(ROBOT, x0, controller=ctrl, tol=TOL, backend=backend)
+    assert not sm.success and sm.status == "invalid" and "the start state" in sm.message
+    push = hg.hybrid.forces.ExternalForce("torso_com", (0.0, 2000.0), t_start=0.0, duration=0.1)  # lifts the robot
+    pushed = hg.simulate(ROBOT, ctrl.start_state(), steps=1, controller=ctrl, tol=TOL, backend=backend,
+                         disturbances=[push])
+    assert pushed.status == "invalid" and "the start state" in pushed.message
+    # the nominal start is inside the conditions and walks
+    assert hg.step_map(ROBOT, ctrl.start_state(), controller=ctrl, tol=TOL, backend=backend).success

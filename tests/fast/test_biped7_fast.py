@@ -98,15 +98,33 @@ def test_two_steps_with_a_wider_layer_and_a_controller_model_error(robot):
     assert got.success
 
 
+@pytest.fixture(scope="module")
+def nominal_samples(robot):
+    """The recorded states of the nominal walk's first step (paper law, layer 1e-4)."""
+    ctrl = TwistingWalkingController(robot, smoothing=1e-4)
+    return hg.simulate(robot, ctrl.start_state(), controller=ctrl, tol=TOL)
+
+
+def _first_valid(robot, ctrl, walk, after=0.0):
+    """The first recorded state of ``walk`` (from time ``after``) where the support foot's
+    contact holds under ``ctrl``'s torques (the start check of its closed loop)."""
+    check = robot.hybrid_system(controller=ctrl).start_check
+    return next(x for t, x in zip(walk.t, walk.x) if t >= after and check(0.0, x, "single_support")[0])
+
+
 @pytest.mark.parametrize("law", [PDLaw(kp=100.0, kd=20.0),
-                                 TwistingLaw(r1=40.0, r2=20.0, smoothing=1e-3)],
+                                 TwistingLaw(r1=4.0, r2=2.0, smoothing=1e-3)],
                          ids=["pd", "twisting"])
-def test_other_laws_fail_the_same_way(robot, law):
-    """Both laws push the centre of pressure past the toe within 0.13 s: the same
-    status and message (with the reference's numbers) on both backends."""
+def test_other_laws_fail_the_same_way(robot, law, nominal_samples):
+    """Both laws push the centre of pressure past the toe within 0.3 s of a start where
+    the contact holds (a state of the nominal walk; at the rest pose their first torques
+    already put it behind the heel, which the start check reports on both backends):
+    the same status and message (with the reference's numbers) on both backends."""
     ctrl = TwistingWalkingController(robot, law=law)
-    ref, got = _compare(robot, ctrl, ctrl.start_state())
-    assert ref.status == "invalid" and "centre of pressure" in ref.message
+    rest, _ = _compare(robot, ctrl, ctrl.start_state())
+    assert rest.status == "invalid" and "the start state" in rest.message
+    ref, got = _compare(robot, ctrl, _first_valid(robot, ctrl, nominal_samples))
+    assert ref.status == "invalid" and "centre of pressure beyond the toe" in ref.message
 
 
 def test_model_variants_floating_impact_and_no_contact_checks(robot):
@@ -116,12 +134,16 @@ def test_model_variants_floating_impact_and_no_contact_checks(robot):
         _compare(variant, ctrl, ctrl.start_state())
 
 
-def test_friction_cone_guards(robot):
-    """A low friction coefficient: the reaction leaves the cone; the same slip on both."""
+def test_friction_cone_guards(robot, nominal_samples):
+    """A low friction coefficient: the reaction leaves the cone; the same slip on both.
+    Along the nominal step ``|R_x / R_y|`` falls from 0.09 at rest to about 0.001 at
+    0.5 s and rises to 0.027 before touchdown: with ``mu = 0.02`` a start at 0.55 s is
+    inside the cone and the reaction leaves it mid-step (the rest pose is outside it)."""
     slippery = hg.Biped7(friction=0.02)
     ctrl = TwistingWalkingController(slippery, smoothing=1e-4)
-    ref, got = _compare(slippery, ctrl, ctrl.start_state())
-    assert ref.status == "invalid" and "friction cone" in ref.message
+    x = _first_valid(slippery, ctrl, nominal_samples, after=0.55)
+    ref, got = _compare(slippery, ctrl, x)
+    assert ref.status == "invalid" and "friction cone" in ref.message and "the start state" not in ref.message
 
 
 def test_invalid_impact_reason_is_the_references(robot):
@@ -142,7 +164,7 @@ def test_singular_decoupling_is_the_references_status():
     """The start state of ``test_singular_decoupling_matrix_mid_walk...``: the compiled
     vector field is NaN where J_h is singular, and the run stops at that stage with the
     reference's status and reason."""
-    robot = hg.Biped7()
+    robot = hg.Biped7(check_contact=False)  # contact off: this start's CoP is off the foot
     ctrl = TwistingWalkingController(robot)
     x = ctrl.start_state()
     x[3], x[4], x[10] = -0.2, -0.22, 3.0

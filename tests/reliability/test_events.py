@@ -277,7 +277,9 @@ def test_singular_decoupling_matrix_mid_walk_is_a_status_not_an_exception():
     mechanism, the exception escaped from simulate)."""
     from hybridgait.control import SingularDecouplingError, TwistingWalkingController
 
-    robot = hg.Biped7()
+    # Contact unchecked: this start's torques put the CoP off the foot, which the start
+    # check would report first (the point here is the singular decoupling matrix).
+    robot = hg.Biped7(check_contact=False)
     ctrl = TwistingWalkingController(robot)
     x = ctrl.start_state()
     # Swing leg angled back so the ankle stays above the ground (a start state in the

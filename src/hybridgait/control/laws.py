@@ -118,10 +118,25 @@ def _stateless(v_y, v_dy):
 
 
 def _gain(name, value, positive=True):
-    v = np.asarray(value, float)
-    if v.ndim > 1 or not np.all(np.isfinite(v)) or (positive and not np.all(v > 0)):
+    """A gain as a read-only array of its own (one number, or one per output): the law
+    must not change when the caller's array does, since the closed loop is derived
+    from it once."""
+    try:
+        v = np.array(value, float)
+    except (TypeError, ValueError):
+        v = np.array(np.nan)
+    if v.ndim > 1 or v.size == 0 or not np.all(np.isfinite(v)) or (positive and not np.all(v > 0)):
         raise ValueError(f"{name} must be a positive number or a 1-d array of them, got {value!r}")
+    v.setflags(write=False)
     return v
+
+
+def _check_sizes(law, names):
+    """Refuse gains of a law given per output with different numbers of outputs."""
+    sizes = {n: int(np.size(getattr(law, n))) for n in names}
+    if len({k for k in sizes.values() if k != 1}) > 1:
+        raise ValueError(f"the gains of {type(law).__name__} must each be one number or one per "
+                         f"output, all of one length; got sizes {sizes}")
 
 
 def _eps(value, allow_zero=True):
@@ -178,6 +193,7 @@ class FiniteTimeLaw(_Law):
     def __post_init__(self):
         object.__setattr__(self, "k1", _gain("k1", self.k1))
         object.__setattr__(self, "k2", _gain("k2", self.k2))
+        _check_sizes(self, ("k1", "k2"))
         if not (isinstance(self.alpha, (int, float)) and 0 < self.alpha <= 1):
             raise ValueError(f"alpha must be in (0, 1], got {self.alpha!r}")
         object.__setattr__(self, "smoothing", _eps(self.smoothing))
@@ -232,6 +248,7 @@ class TwistingLaw(_Law):
     def __post_init__(self):
         object.__setattr__(self, "r1", _gain("r1", self.r1))
         object.__setattr__(self, "r2", _gain("r2", self.r2))
+        _check_sizes(self, ("r1", "r2"))
         if not np.all(self.r1 > self.r2):
             raise ValueError(f"twisting needs r1 > r2 > 0, got r1={self.r1}, r2={self.r2}")
         object.__setattr__(self, "smoothing", _eps(self.smoothing, allow_zero=False))
@@ -266,6 +283,7 @@ class SuperTwistingLaw(_Law):
     def __post_init__(self):
         for name in ("c", "k1", "k2"):
             object.__setattr__(self, name, _gain(name, getattr(self, name)))
+        _check_sizes(self, ("c", "k1", "k2"))
         object.__setattr__(self, "smoothing", _eps(self.smoothing, allow_zero=False))
 
     def __call__(self, y, dy, w=None):
@@ -293,11 +311,14 @@ class PDLaw(_Law):
     kp: object = 25.0
     kd: object = 10.0
     gain_fields = ("kp", "kd")
-    smoothing: float = field(default=0.0, repr=False)
+    #: Continuous everywhere: no smoothing layer (kept for the compiled backend, which
+    #: reads every law's ``smoothing``; not a parameter).
+    smoothing: float = field(default=0.0, repr=False, init=False)
 
     def __post_init__(self):
         object.__setattr__(self, "kp", _gain("kp", self.kp))
         object.__setattr__(self, "kd", _gain("kd", self.kd))
+        _check_sizes(self, ("kp", "kd"))
 
     def __call__(self, y, dy, w=None):
         return -self.kp * np.asarray(y) - self.kd * np.asarray(dy)

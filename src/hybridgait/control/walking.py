@@ -140,6 +140,10 @@ class TwistingWalkingController:
         self.controller_model = model if controller_model is None else controller_model
         self.outputs = WalkingOutputs(step_length, hip_ratio, foot_height, target_offset)
         if law is None:
+            if gains is not None and (isinstance(gains, (str, bytes)) or np.ndim(gains) == 0
+                                      or len(gains) != 2):
+                raise ValueError("gains must be a pair (k1, k2) of eq. (20), each a scalar or 6 values "
+                                 f"(one per output), got {gains!r}")
             k1, k2 = (PAPER_GAINS, PAPER_GAINS) if gains is None else gains
             for name, k in (("k1", k1), ("k2", k2)):
                 if np.ndim(k) > 1 or np.size(k) not in (1, 6):
@@ -149,6 +153,12 @@ class TwistingWalkingController:
             raise ValueError("pass either gains (for the default law) or law, not both")
         if not callable(law):
             raise ValueError(f"law must be callable as law(y, dy, w), got {law!r}")
+        if dataclasses.is_dataclass(law):  # one gain per output: the six outputs of WalkingOutputs
+            for f in dataclasses.fields(law):
+                value = getattr(law, f.name)
+                if isinstance(value, np.ndarray) and value.ndim == 1 and value.size not in (1, 6):
+                    raise ValueError(f"law {type(law).__name__}.{f.name} must be a scalar or 6 values "
+                                     f"(one per output), got {value.size}: {value!r}")
         self.law = law
         #: The factor the law's gains (``law.gain_fields``) carry relative to the law this
         #: controller was built with (:meth:`with_law_params`, ``gain_scale=``).
@@ -212,6 +222,8 @@ class TwistingWalkingController:
             return ()
         names = []
         for f in dataclasses.fields(law):
+            if not f.init:  # derived, not a parameter (PDLaw.smoothing)
+                continue
             value = getattr(law, f.name)
             if np.ndim(value) == 0:
                 names.append(f.name)

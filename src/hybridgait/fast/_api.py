@@ -9,7 +9,7 @@ from functools import lru_cache
 import numpy as np
 
 from ..analysis.step_map import StepResult, map_length
-from ..hybrid.simulate import _system, check_start_time, check_state, prepare_run, state_check
+from ..hybrid.simulate import _system, check_start_time, check_state, prepare_run, start_refusal, state_check
 from ..hybrid.tolerances import DEFAULT_TOLERANCES, resolve_tol
 from ..hybrid.trajectory import Impact, Trajectory
 from ..models.base import check_finite
@@ -282,6 +282,9 @@ def simulate_fast(model, x0, *, steps=1, tol=None, method="DOP853", t0=0.0, phas
     nf = b.nf
     ph0 = phase_names.index(name)
     x_phase = hs.phases[name].from_full(x0)
+    refused = start_refusal(model, hs, float(t0), x0, x_phase, name)
+    if refused is not None:
+        return refused
     tolv = _tolv(tol, float(t0), limit)
     if not record:
         return _simulate_packed(model, b, x0, x_phase, ph0, steps, tolv, limit, float(t0))
@@ -466,6 +469,12 @@ def step_map_fast(model, x, *, tol=None, method="DOP853", controller=None, t0=0.
         xin = _to_kernel(b, xin)
     elif not xin.flags.c_contiguous:
         xin = np.ascontiguousarray(xin)
+    if b.hs.start_check is not None:
+        refused = start_refusal(model, b.hs, float(t0), x, b.hs.phases[b.hs.initial_phase].from_full(x),
+                                b.hs.initial_phase)
+        if refused is not None:
+            return StepResult(False, refused.status, refused.message, np.full(nf, np.nan), np.nan, np.nan,
+                              (), 0)
     out = np.empty(b.out_size)
     tolv = _tolv_cached(b, tol, t0)
     b.mod.run_packed(b.ptab, b.gtab, xin, p, b.ph0, 1, tolv, check, out)

@@ -199,6 +199,12 @@ class HybridSystem:
     #: phase given) begins in, for systems whose phases are time windows (external
     #: forces); ``initial_phase`` is ``phase_at(0)``.  ``None``: always ``initial_phase``.
     phase_at: Optional[Callable] = None
+    #: Optional ``start_check(t0, x_phase, phase) -> (ok, reason)``: conditions a start
+    #: state must meet that depend on more than the state (the 7-link biped's support
+    #: foot contact under its controller's torques).  The guards see only crossings, so
+    #: a run from a state that already violates them ends at once with status
+    #: ``"invalid"`` and ``reason``, on both backends; resets check their own states.
+    start_check: Optional[Callable] = None
 
     def start_phase(self, t0: float = 0.0) -> str:
         """The phase a run started at time ``t0`` begins in (:attr:`phase_at`)."""

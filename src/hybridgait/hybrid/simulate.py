@@ -129,6 +129,21 @@ def prepare_run(model, hs, x0, steps, tol, phase, max_step_time, validate=True, 
     return tol, x0, phase_names, name, limit
 
 
+def start_refusal(model, hs, t0, x0, x_phase, name):
+    """The one-sample ``"invalid"`` trajectory of a start state that fails the system's
+    :attr:`~hybridgait.hybrid.HybridSystem.start_check`, or None (both backends)."""
+    if hs.start_check is None:
+        return None
+    ok, reason = hs.start_check(t0, x_phase, name)
+    if ok:
+        return None
+    t_arr, x_arr = np.array([t0]), np.asarray(x0, float).reshape(1, -1)
+    p_arr = np.array([tuple(hs.phases).index(name)])
+    signals = hs.signals(t_arr, x_arr, p_arr) if hs.signals is not None else {}
+    return Trajectory(t_arr, x_arr, p_arr, tuple(hs.phases), tuple(model.state_names), (), "invalid",
+                      f"{reason} (the start state, t = {t0:.6g}, phase {name!r})", 0, 0, signals, model)
+
+
 def _system(model, controller, disturbances):
     if controller is None and not disturbances:
         return model.hybrid
@@ -210,6 +225,9 @@ def simulate(model, x0, *, steps=1, tol: Tolerances | None = None, method="DOP85
     ts, xs, ps, impacts = [], [], [], []
     start_phase = phase_names.index(name)
     t, x_phase = float(t0), hs.phases[name].from_full(x0)
+    refused = start_refusal(model, hs, float(t0), x0, x_phase, name)
+    if refused is not None:
+        return refused
     step_start, done, nfev = t, 0, 0
     in_step = 0  # impacts since the step began that did not end it (Zeno guard)
     status, message = "completed", f"{steps} step(s) completed"

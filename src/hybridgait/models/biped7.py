@@ -15,8 +15,7 @@ from functools import cached_property
 
 import numpy as np
 
-from ..hybrid import Guard, HybridSystem, Phase, ResetResult, Section, Transition
-from ..hybrid.forces import force_windows, generalized_force, window_guard
+from ..hybrid import ResetResult, Section
 from ._generated import biped7 as gen
 from .base import Walker, check_positive
 
@@ -45,7 +44,7 @@ RELABEL = np.fliplr(np.eye(5))
 FOOT_PENETRATION = 1e-3
 
 #: Law states kept for the recorded samples of one closed-loop system (see
-#: ``Biped7.hybrid_system``); cleared when full.
+#: ``models._biped7_loop.ClosedLoop.embed``); cleared when full.
 _LAW_STATE_CACHE = 1_000_000
 
 
@@ -382,7 +381,8 @@ class Biped7(Walker):
         """Impact of the swing foot, then relabelling (eq. 9).
 
         Validity (reported, not raised; also a singular impact matrix, with NaN
-        state and impulse): the new foot's impulse must push
+        state and impulse, and a state or impulse that is not finite): the new foot's
+        impulse must push
         (``Fy > 0``), its centre ``tau / Fy`` must lie on the new foot's sole, the
         foot must land flat, and the old support foot must lift off (heel and toe
         rising in the free-foot impact: the paper's "the support leg lifts off
@@ -411,7 +411,9 @@ class Biped7(Walker):
         lift = self.old_foot_velocity(dq_free)
         ok, reason = True, ""
         tilt = self.l6 * abs(math.sin(q[5]))
-        if new[1] <= 0:
+        if not (np.all(np.isfinite(post)) and np.all(np.isfinite(impulse)) and np.all(np.isfinite(lift))):
+            ok, reason = False, "impact state or impulse is not finite (a NaN or inf pre-impact state)"
+        elif new[1] <= 0:
             ok, reason = False, "impact impulse would pull the new support foot into the ground"
         elif abs(new[2]) > self.l6 * new[1]:
             ok, reason = False, (f"impact impulse centre {new[2] / new[1]:+.4f} m is off the new foot's "
@@ -541,277 +543,29 @@ class Biped7(Walker):
         are passive.  ``disturbances`` are
         :class:`~hybridgait.hybrid.forces.ExternalForce` objects; the phase is split at
         every window edge (identity transitions that do not end a step) so the
-        integrator never steps across a discontinuity of the force.
+        integrator never steps across a discontinuity of the force.  The pieces (vector
+        field, guards, resets, signals) are built by ``models._biped7_loop.ClosedLoop``.
         """
         self.check_equal_legs()
         if not _passive and controller is None and not disturbances:
             return self.hybrid
-        if controller is not None and not all(hasattr(controller, a) for a in ("torques", "n_states")):
-            raise ValueError(f"controller must provide torques(t, x, w) and n_states (a "
-                             f"hybridgait.control.TwistingWalkingController), got {controller!r}")
-        for f in disturbances:
-            if getattr(f, "point", None) not in _PIDX:
-                raise ValueError(f"disturbance point must be one of {POINTS}, got {getattr(f, 'point', f)!r}")
-        windows = force_windows(disturbances)
-        nw = 0 if controller is None else int(controller.n_states)
-        names = STATE + tuple(f"w{i + 1}" for i in range(nw))
-        p = self.p
-        fd = gen.forward_dynamics
-        i5 = _PIDX["swing_ankle"]
-
-        def torques(t, x, w):
-            if controller is None:
-                return np.zeros(6)
-            return controller.torques(t, x, w)
-
-        # The closed loop in Python floats (the default law and outputs), for phases
-        # without external forces: the right-hand side returns a tuple and keeps the
-        # terms of its last call, which is the accepted state a step's guards are then
-        # evaluated at (DOP853's last stage), so the contact guards do not evaluate the
-        # closed loop again.  With the controller model equal to the plant, the
-        # accelerations are the commanded ones and the torques are computed only for
-        # the contact guards and signals (``docs/biped7.md``).
-        scalar = None
-        if controller is not None and not nw and hasattr(controller, "scalar_closed_loop"):
-            scalar = controller.scalar_closed_loop(self)
-        # The last evaluation (replaced whole): state bytes, state list, torques (None
-        # until needed when the plant's accelerations are the commanded ones), plant
-        # accelerations.
-        last = [(None, None, None, None)]
-
-        def scalar_terms(xa, torques):
-            entry = last[0]
-            key = xa.tobytes()
-            if entry[0] != key:
-                xl = xa.tolist()
-                ddq = scalar.commanded(xl)
-                tau = None
-                if torques or not scalar.exact:
-                    tau = scalar.torques(xl, ddq)
-                    if not scalar.exact:
-                        ddq = scalar.accelerations(xl, tau)
-                last[0] = entry = (key, xl, tau, ddq)
-            elif torques and entry[2] is None:
-                last[0] = entry = (key, entry[1], scalar.torques(entry[1], entry[3]), entry[3])
-            return entry
-
-        def make_rhs(active):
-            if scalar is not None and not active:
-                def rhs(t, xa):
-                    _, xl, _, ddq = scalar_terms(xa, False)
-                    return (*xl[6:12], *ddq)
-                return rhs
-
-            def rhs(t, xa):
-                x, w = xa[:12], xa[12:]
-                tau = torques(t, x, w)
-                u = ACTUATION @ tau
-                if active:
-                    u = u + generalized_force(active, self.point_jacobian, x)
-                ddq = fd(x.tolist(), u.tolist(), p)
-                out = np.empty(12 + nw)
-                out[:6] = x[6:12]
-                out[6:12] = ddq
-                if nw:
-                    out[12:] = controller.state_rate(t, x, w)
-                return out
-            return rhs
-
-        def make_jacobian(active):
-            """``df/dx`` of the closed loop: a central difference of the vector field with
-            the law linearized at the state (``controller.linearized_law``), so the law's
-            slope inside its smoothing layer is exact (see ``docs/biped7.md``)."""
-            if controller is None or not hasattr(controller, "linearized_law"):
-                return None
-            from ..analysis.jacobian import fd_jacobian
-
-            full = make_rhs(active)
-
-            def jac(t, xa):
-                xa = np.asarray(xa, float)
-                lin = controller.linearized_law(xa[:12], xa[12:])
-                if lin is None:
-                    return fd_jacobian(lambda z: full(t, z), xa)
-
-                def f(za):
-                    x, w = za[:12], za[12:]
-                    tau, r = lin(x, w)
-                    u = ACTUATION @ tau
-                    if active:
-                        u = u + generalized_force(active, self.point_jacobian, x)
-                    out = np.empty(12 + nw)
-                    out[:6] = x[6:12]
-                    out[6:12] = fd(x.tolist(), u.tolist(), p)
-                    if nw:
-                        out[12:] = r
-                    return out
-
-                return fd_jacobian(f, xa)
-            return jac
-
-        def contact(t, xa, active):
-            if scalar is not None and not active:
-                _, _, tau, ddq = scalar_terms(np.ascontiguousarray(xa, float), True)
-                return np.array(tau), self.ground_reaction(xa, ddq)
-            x, w = xa[:12], xa[12:]
-            tau = torques(t, x, w)
-            u = ACTUATION @ tau
-            ext = np.zeros(2)
-            if active:
-                u = u + generalized_force(active, self.point_jacobian, x)
-                ext = sum((np.asarray(f.force) for f in active), np.zeros(2))
-            ddq = np.array(fd(x.tolist(), u.tolist(), p))
-            R = self.ground_reaction(x, ddq, ext)
-            return tau, R
-
-        def ankle(x):
-            c = gen.points(x[:6].tolist(), p)
-            return c[2 * i5], c[2 * i5 + 1]
-
-        def point_height(name):
-            i = _PIDX[name]
-            return lambda t, xa: gen.points(xa[:6].tolist(), p)[2 * i + 1] + FOOT_PENETRATION
-
-        leg = 2 * (self.l1 + self.l2)
-        base_guards = [
-            # The swing ankle starts every step on the ground (height exactly 0, the
-            # old support ankle): the touchdown is the descent through 0 *in front of*
-            # the support ankle; the same descent behind it is a scuff.
-            Guard("heel_strike", lambda t, xa: ankle(xa)[1], direction=-1,
-                  armed=lambda t, xa: ankle(xa)[0] > 0.0, reason="swing foot touchdown"),
-            Guard("scuff", lambda t, xa: ankle(xa)[1], direction=-1, kind="invalid",
-                  armed=lambda t, xa: ankle(xa)[0] <= 0.0,
-                  reason="swing ankle hits the ground behind the support ankle (scuffing)"),
-            Guard("swing_heel", point_height("swing_heel"), direction=-1, kind="invalid",
-                  reason=f"swing heel more than {FOOT_PENETRATION * 1e3:g} mm below the ground"),
-            Guard("swing_toe", point_height("swing_toe"), direction=-1, kind="invalid",
-                  reason=f"swing toe more than {FOOT_PENETRATION * 1e3:g} mm below the ground"),
-            Guard("fall", lambda t, xa: gen.points(xa[:6].tolist(), p)[2 * _PIDX["hip"] + 1] - 0.5 * leg,
-                  direction=-1, kind="fall", reason="fell (hip below half the leg length)"),
-        ]
         if controller is not None:
-            base_guards.append(Guard(
-                "decoupling", lambda t, xa: controller.decoupling_determinant(xa[:12]), direction=0,
-                kind="invalid", reason="decoupling matrix singular (det J_h = 0: swing knee straight "
-                                       "or support shank horizontal)"))
+            needed = ("torques", "n_states", "decoupling_determinant")
+            missing = [a for a in needed if not hasattr(controller, a)]
+            if not missing and int(controller.n_states) and not hasattr(controller, "state_rate"):
+                missing = ["state_rate"]  # a law with states integrates them
+            if missing:
+                raise ValueError(f"controller must provide torques(t, x, w), n_states, "
+                                 f"decoupling_determinant(x) and, with law states, state_rate(t, x, w) "
+                                 f"(a hybridgait.control.TwistingWalkingController); {controller!r} "
+                                 f"lacks {', '.join(missing)}")
+        pushable = tuple(n for n in POINTS if n not in ("support_ankle", "support_heel", "support_toe"))
+        for f in disturbances:
+            point = getattr(f, "point", None)
+            if point not in pushable:
+                raise ValueError(f"disturbance point must be one of {pushable}, got {getattr(f, 'point', f)!r}"
+                                 + (" (a force on the support foot goes straight into the ground: "
+                                    "it does not move the robot)" if point in _PIDX else ""))
+        from ._biped7_loop import ClosedLoop
 
-        def contact_guards(active):
-            if not self.check_contact:
-                return []
-            cache = {}
-
-            def margins(t, xa):
-                key = (t, xa.tobytes())
-                if key not in cache:
-                    cache.clear()
-                    tau, R = contact(t, xa, active)
-                    cache[key] = self.contact_margins(tau[0], R)
-                return cache[key]
-
-            out = [
-                Guard("lift_off", lambda t, xa: margins(t, xa)[0], direction=-1, kind="invalid",
-                      reason="vertical ground reaction turned negative (the support foot lifts)"),
-                Guard("cop_toe", lambda t, xa: margins(t, xa)[1], direction=-1, kind="invalid",
-                      reason=f"centre of pressure beyond the toe (> l0 = {self.l0:g} m): the foot rotates"),
-                Guard("cop_heel", lambda t, xa: margins(t, xa)[2], direction=-1, kind="invalid",
-                      reason="centre of pressure behind the heel (< -l0): the foot rotates"),
-            ]
-            if math.isfinite(self.friction):
-                out += [Guard("slip_back", lambda t, xa: margins(t, xa)[3], direction=-1, kind="invalid",
-                              reason="ground reaction outside the friction cone (slips)"),
-                        Guard("slip_forward", lambda t, xa: margins(t, xa)[4], direction=-1,
-                              kind="invalid", reason="ground reaction outside the friction cone (slips)")]
-            return out
-
-        def contact_ok(t, xa, active):
-            if not self.check_contact:
-                return True, ""
-            tau, R = contact(t, xa, active)
-            m = self.contact_margins(tau[0], R)
-            if np.min(m) >= 0:
-                return True, ""
-            return False, (f"contact invalid at the start of a phase: R = ({R[0]:.4g}, {R[1]:.4g}) N, "
-                           f"CoP = {tau[0] / R[1]:+.4f} m")
-
-        # A law with internal states (super-twisting) integrates them in the phase state,
-        # but trajectories are stored in the 12-state layout.  The torques and CoP at a
-        # recorded sample need the law state of that very sample: ``embed`` (applied by
-        # the driver to every recorded phase state) keeps it, keyed by the exact bytes of
-        # the 12-state it returns, and ``signals`` looks it up.  Samples it has not seen
-        # (a state not produced by this system's integration) get NaN, never a guess.
-        law_states = {}
-
-        def embed(xa):
-            xa = np.asarray(xa, float)
-            x = xa[..., :12]
-            if xa.ndim == 1:
-                if len(law_states) >= _LAW_STATE_CACHE:
-                    law_states.clear()
-                law_states[x.tobytes()] = xa[12:].copy()
-            else:
-                for row_full, row in zip(xa, x):
-                    law_states[row.tobytes()] = row_full[12:].copy()
-            return x
-
-        if not nw:
-            embed = None
-        restrict = (lambda x: np.concatenate([x, np.zeros(nw)])) if nw else None
-        phases, transitions = {}, []
-        pname = (lambda k: "single_support") if len(windows) == 1 else (lambda k: f"single_support#{k}")
-        for win in windows:
-            name = pname(win.index)
-            guards = list(base_guards) + contact_guards(win.active)
-            wg = window_guard(win)
-            if wg is not None:
-                guards.append(wg)
-            phases[name] = Phase(name, names, make_rhs(win.active), tuple(guards), embed, restrict,
-                                 make_jacobian(win.active))
-
-            def reset(t, xa, active=win.active):
-                r = self.heel_strike(xa[:12])
-                state = np.concatenate([r.state, np.zeros(nw)])
-                ok, reason = r.ok, r.reason
-                if ok:
-                    ok, reason = contact_ok(t, state, active)
-                return ResetResult(state, r.impulse, ok, reason)
-
-            transitions.append(Transition(name, "heel_strike", name, reset, ends_step=True))
-            if wg is not None:
-                nxt = windows[win.index + 1]
-
-                def edge(t, xa, active=nxt.active):
-                    ok, reason = contact_ok(t, xa, active)
-                    return ResetResult(np.array(xa, float), np.zeros(0), ok, reason)
-
-                transitions.append(Transition(name, "force_window", pname(win.index + 1), edge))
-        active_of = {phase_name: w.active for phase_name, w in zip(phases, windows)}
-        phase_list = list(phases)
-
-        def signals(t, x, phase_index):
-            n = len(t)
-            tau = np.full((n, 6), np.nan)
-            R = np.full((n, 2), np.nan)
-            for k in range(n):
-                xa = x[k]
-                if nw:
-                    w = law_states.get(np.ascontiguousarray(xa, float).tobytes())
-                    if w is None:
-                        continue
-                    xa = np.concatenate([xa, w])
-                tau[k], R[k] = contact(t[k], xa, active_of[phase_list[phase_index[k]]])
-            with np.errstate(divide="ignore", invalid="ignore"):
-                cop = tau[:, 0] / R[:, 1]
-            margins = np.array([self.contact_margins(a, r) for a, r in zip(tau[:, 0], R)]).reshape(n, 5)
-            out = {"torques": tau, "grf": R, "cop": cop, "contact_ok": np.all(margins >= 0, axis=1),
-                   "power": self.joint_power(x, tau), "external_power": np.zeros(n)}
-            for k in range(n) if disturbances else ():  # the pushes' power where one is active
-                out["external_power"][k] = self.external_power(x[k], active_of[phase_list[phase_index[k]]])
-            if controller is not None and hasattr(controller, "output_signals"):
-                out.update(controller.output_signals(x))
-            return out
-
-        def phase_at(t0):
-            return pname(next(w.index for w in windows if w.t_lo <= t0 < w.t_hi))
-
-        return HybridSystem(names[:12], phases, tuple(transitions), phase_at(0.0), self.section(), signals,
-                            phase_at if len(windows) > 1 else None)
+        return ClosedLoop(self, controller, disturbances).hybrid_system()
