@@ -60,6 +60,16 @@ def test_bad_tolerances_raise(walker):
     cg, x = walker
     with pytest.raises(ValueError, match="tol must be a Tolerances"):
         step_map_error(cg, x, tol=1e-8)
+    # No tighter reference below scipy's rtol floor: refused, not compared with a looser one.
+    with pytest.raises(ValueError, match="tol.rtol must be >"):
+        step_map_error(cg, x, tol=hg.Tolerances(rtol=1.5e-14, atol=1.5e-15))
+
+
+def test_numpy_factors_are_numbers(walker):
+    cg, x = walker
+    a = step_map_error(cg, x, tol=_tol(1e-8), factor=np.int64(10))
+    b = step_map_error(cg, x, tol=_tol(1e-8), factor=10.0)
+    assert a.state_error == b.state_error
 
 
 def test_fast_backend_gives_the_same_estimate(walker):

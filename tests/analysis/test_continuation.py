@@ -116,6 +116,44 @@ def test_bad_input_raises(simplest, simplest_cycle):
         continue_cycles(simplest, "gamma", start=simplest_cycle, stop=0.009)
     with pytest.raises(ValueError, match="LimitCycle"):
         continue_cycles(simplest, "gamma", start=simplest_cycle.state, stop=0.02)
+    for name in ("step", "min_step", "max_step"):
+        with pytest.raises(ValueError, match=f"{name} must be a finite number > 0"):
+            continue_cycles(simplest, "gamma", start=simplest_cycle, stop=0.02, **{name: "abc"})
+
+
+def test_a_branch_starts_at_the_edge_of_its_parameter_range():
+    """The massless rimless wheel (``I = 0``, the edge of ``I >= 0``) continues in ``I``:
+    ``dF/dp`` is then the one-sided second-order difference into the range (the
+    central one evaluated the wheel at ``I < 0`` and raised a private exception).  Its
+    points are the gaits Newton finds at their parameter values."""
+    w = hg.RimlessWheel(I=0.0)
+    c = hg.find_limit_cycle(w)
+    for method in ("pseudo-arclength", "natural"):
+        br = continue_cycles(w, "I", start=c, stop=0.05, method=method, max_points=8)
+        assert br.status in ("reached_stop", "max_points") and len(br) > 3 and br.values[0] == 0.0
+        assert np.all(np.diff(br.values) > 0)
+        k = len(br) // 2
+        direct = hg.find_limit_cycle(w.with_params(I=br.values[k]), br.cycles[k].state)
+        np.testing.assert_allclose(br.cycles[k].state, direct.state, atol=1e-9)
+
+
+def test_a_branch_table_keeps_its_parameter_column_named_like_a_measure(simplest, simplest_cycle):
+    """A parameter named like a measure (the closed loop's commanded ``step_length``)
+    keeps its column; the measure gets the ``_cycle`` suffix, as in sweep tables."""
+    import dataclasses
+
+    pytest.importorskip("pandas")
+    br = continue_cycles(simplest, "gamma", start=simplest_cycle, stop=0.0095, max_points=4)
+    named = dataclasses.replace(br, param="step_length", values=np.linspace(0.15, 0.16, len(br)))
+    df = named.to_dataframe()
+    np.testing.assert_array_equal(df["step_length"], named.values)
+    np.testing.assert_array_equal(df["step_length_cycle"], br.step_length)
+
+
+def test_switch_branch_refuses_a_closed_loop(simplest, branch):
+    pd = [b for b in branch.bifurcations if b.kind == "period_doubling"][0]
+    with pytest.raises(ValueError, match="passive walkers"):
+        switch_branch(simplest, "gamma", pd, stop=0.0185, controller=object())
 
 
 @pytest.mark.slow

@@ -202,3 +202,18 @@ def test_section_map_results_are_named_and_unpack(compass, compass_cycle):
     f, fj = section_map(compass, bad), section_map_jacobian(compass, bad)
     assert not f.success and f.z is None and f.message.startswith("fell")
     assert not fj.success and fj.jacobian is None and fj.message.startswith("fell")
+
+
+@pytest.mark.parametrize("period", [0, -2, True, 1.0])
+def test_a_period_that_is_not_a_step_count_is_refused(simplest, simplest_cycle, period):
+    """``period=0`` used to return the start point with the identity Jacobian, as if it
+    were a converged map; ``True`` passed as one step."""
+    from hybridgait.analysis import section_jacobian, section_map, section_map_jacobian
+
+    z = simplest.hybrid.section.reduce(simplest_cycle.state)
+    for call in (lambda: hg.find_limit_cycle(simplest, simplest_cycle.state, period=period),
+                 lambda: section_map(simplest, z, period=period),
+                 lambda: section_jacobian(simplest, z, period=period),
+                 lambda: section_map_jacobian(simplest, z, period=period)):
+        with pytest.raises(ValueError, match="period must be an integer >= 1"):
+            call()

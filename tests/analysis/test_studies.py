@@ -37,6 +37,14 @@ def test_diagram_over_a_parameter_the_section_depends_on():
         np.testing.assert_allclose(starts[:, 1], w.fixed_point_rate(), rtol=1e-6)
 
 
+def test_diagram_refuses_a_bad_value_before_walking_any():
+    # A value outside the parameter's range must not cost the values before it.
+    with pytest.raises(ValueError, match=r"values holds 0.0, outside the range of mH"):
+        bifurcation_diagram(hg.CompassGait(), "mH", [10.0, 9.0, 5.0, 0.0], transient=20, record=4)
+    with pytest.raises(ValueError, match="record must be an integer >= 1"):
+        bifurcation_diagram(hg.CompassGait(), "mH", [10.0], record=True)
+
+
 def test_attractor_period():
     s = np.array([[0.0], [1.0], [0.0], [1.0], [0.0]])
     assert attractor_period(s, 4, 1e-9) == 2 and attractor_period(s[:2], 4, 1e-9) == 0
@@ -70,10 +78,11 @@ def test_sweep_resumes_from_results_file(compass, table, tmp_path):
     f = tmp_path / "sweep.jsonl"
     with ThreadPoolExecutor(1) as ex:
         sweep(compass, GRID, executor=ex, progress=False, results_file=f)
-    lines = f.read_text().splitlines()
+    header, *lines = f.read_text().splitlines()
+    assert json.loads(header)["study"]["params"] == list(GRID)  # what the lines were computed with
     keys = [json.loads(x)["key"] for x in lines]
     # Interrupted: only the first half of the lines got written.
-    f.write_text("\n".join(lines[: len(lines) // 2]) + "\n")
+    f.write_text("\n".join([header] + lines[: len(lines) // 2]) + "\n")
 
     class Counting(ThreadPoolExecutor):
         submitted = 0
@@ -113,6 +122,14 @@ def test_basin_classifies_and_is_executor_independent(compass, compass_cycle):
     with ProcessPoolExecutor(2) as ex:
         b2 = basin_of_attraction(compass, compass_cycle, executor=ex, **kw)
     assert (b.labels == b2.labels).all() and (b.reasons == b2.reasons).all()
+
+
+def test_a_basin_axis_of_one_point_is_the_cycles_own_coordinate(compass, compass_cycle):
+    with ThreadPoolExecutor(1) as ex:
+        b = basin_of_attraction(compass, compass_cycle, axes=(0, 1), span=(0.05, 0.05), n=(1, 3), steps=20,
+                                executor=ex)
+    z = compass.hybrid.section.reduce(compass_cycle.state)
+    assert b.x.tolist() == [z[0]] and b.labels.shape == (3, 1) and b.labels[1, 0] == "gait"
 
 
 @pytest.mark.parametrize("k", [0.5, 2.0])

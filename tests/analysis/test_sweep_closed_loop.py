@@ -80,9 +80,9 @@ def test_a_sweep_in_the_commanded_step_length_resumes(tmp_path):
     kw = dict(controller=CTRL, tol=TOL, backend="fast", executor=ThreadPoolExecutor(1), progress=False,
               results_file=path)
     first = sweep(ROBOT, {"step_length": [0.15, 0.152]}, **kw)
-    assert first["exists"].all() and path.read_text().count("\n") == 2
+    assert first["exists"].all() and path.read_text().count("\n") == 3  # the study header, two lines
     again = sweep(ROBOT, {"step_length": [0.15, 0.152]}, **kw)
-    assert again.equals(first) and path.read_text().count("\n") == 2
+    assert again.equals(first) and path.read_text().count("\n") == 3
 
 
 def test_a_sweep_in_the_laws_exponent_and_one_outputs_gain():

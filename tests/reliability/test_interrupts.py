@@ -32,8 +32,9 @@ def test_interrupted_continuation_keeps_its_points(simplest, simplest_cycle):
 
 def test_interrupted_diagram_keeps_the_finished_values(simplest):
     values = np.linspace(0.009, 0.010, 6)
+    # The first six calls are the range checks of every value, before any is walked.
     d = bifurcation_diagram(simplest, "gamma", values, transient=10, record=4,
-                            setter=InterruptAfter(5))
+                            setter=InterruptAfter(6 + 5))
     assert d.interrupted and 1 <= len(d.values) < 6
     np.testing.assert_array_equal(d.values, values[:len(d.values)])
     assert len(d.status) == len(d.period) == len(d.step_time) == len(d.values)

@@ -116,6 +116,56 @@ def test_a_results_file_of_another_sweep_is_refused(tmp_path):
             sweep(WHEEL, {"gamma": [0.08, 0.12]}, executor=ex, progress=False, results_file=f)
 
 
+def test_a_results_file_of_another_study_is_refused(tmp_path):
+    """The same grid on another model, period, tolerance or start: the lines' keys and
+    grid values match, so only the file's study header tells the studies apart; the
+    refusal names what differs, and the file is left as it was."""
+    f = tmp_path / "sweep.jsonl"
+    grid = {"gamma": [0.08, 0.1]}
+    with ThreadPoolExecutor(1) as ex:
+        first = sweep(WHEEL, grid, executor=ex, progress=False, results_file=f)
+        stored = f.read_text()
+        cycle = hg.find_limit_cycle(WHEEL)
+        other_start = hg.find_limit_cycle(WHEEL.with_params(gamma=0.11))  # another seed state
+        for kw, what in ((dict(model=WHEEL.with_params(alpha=0.45)), "model"),
+                         (dict(period=2), "period"),
+                         (dict(tol=hg.Tolerances(rtol=1e-9, atol=1e-11)), "tol"),
+                         (dict(start=other_start.state), "seed")):
+            model = kw.pop("model", WHEEL)
+            with pytest.raises(ValueError, match=rf"another sweep: its [a-z, ]*\b{what}\b[a-z, ]* differ"):
+                sweep(model, grid, executor=ex, progress=False, results_file=f, **kw)
+            assert f.read_text() == stored
+        # The same study, from its own start gait given explicitly: resumed, nothing new.
+        again = sweep(WHEEL, grid, start=cycle, executor=ex, progress=False, results_file=f)
+    pd.testing.assert_frame_equal(first, again, check_exact=True)
+    assert f.read_text() == stored
+
+
+def test_a_results_file_without_a_study_header_resumes_with_a_warning(tmp_path):
+    """A file written before the study header existed: its lines are still used (only
+    their grid values can be checked), and the user is told."""
+    f = tmp_path / "sweep.jsonl"
+    grid = {"gamma": [0.08, 0.1]}
+    with ThreadPoolExecutor(1) as ex:
+        first = sweep(WHEEL, grid, executor=ex, progress=False, results_file=f)
+        f.write_text("\n".join(f.read_text().splitlines()[1:]) + "\n")
+        counting = Counting(1)
+        with pytest.warns(UserWarning, match="no study header"):
+            again = sweep(WHEEL, grid, executor=counting, progress=False, results_file=f)
+    assert counting.submitted == 0
+    pd.testing.assert_frame_equal(first, again, check_exact=True)
+
+
+def test_a_file_that_is_not_a_results_file_is_refused_untouched(tmp_path):
+    """A wrong path must not cost the file its last line: a partial last line is cut
+    only once every other line has been read as a sweep record."""
+    f = tmp_path / "notes.txt"
+    f.write_text("my notes\nimportant last line")
+    with pytest.raises(ValueError, match="line 1 is not a sweep record"):
+        sweep(WHEEL, {"gamma": [0.08]}, executor=ThreadPoolExecutor(1), progress=False, results_file=f)
+    assert f.read_text() == "my notes\nimportant last line"
+
+
 def test_a_corrupt_line_inside_the_file_is_an_error_not_a_silent_skip(tmp_path):
     f = tmp_path / "sweep.jsonl"
     with ThreadPoolExecutor(1) as ex:

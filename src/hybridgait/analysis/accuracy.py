@@ -79,10 +79,13 @@ def step_map_error(model, x, *, tol=None, factor=100.0, controller=None, backend
     tol = resolve_tol(tol)
     if not isinstance(tol, Tolerances):
         raise ValueError(f"tol must be a Tolerances, got {type(tol).__name__}")
-    if not (isinstance(factor, (int, float)) and not isinstance(factor, bool) and factor > 1
-            and np.isfinite(factor)):
+    if not (isinstance(factor, (int, float, np.integer, np.floating)) and not isinstance(factor, bool)
+            and factor > 1 and np.isfinite(factor)):
         raise ValueError(f"factor must be a finite number > 1, got {factor!r}")
-    rtol = max(tol.rtol / factor, _MIN_RTOL)
+    if not tol.rtol > 2 * _MIN_RTOL:
+        raise ValueError(f"tol.rtol must be > {2 * _MIN_RTOL:.3g} for an error estimate: the reference map "
+                         f"needs a tighter rtol, and scipy's floor is {_MIN_RTOL:.3g} (got {tol.rtol!r})")
+    rtol = max(tol.rtol / float(factor), _MIN_RTOL)
     tight_tol = tol.with_(rtol=rtol, atol=tol.atol * rtol / tol.rtol)
     kw = dict(controller=controller, backend=backend, method=method)
     coarse = step_map(model, x, tol=tol, **kw)

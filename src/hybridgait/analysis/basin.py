@@ -141,7 +141,7 @@ def basin_of_attraction(model, cycle, *, axes=(0, 1), span=(0.1, 0.5), n=(21, 21
     span : (float, float)
         Half-widths of the slice along the two axes (absolute, in the coordinates' units).
     n : (int, int)
-        Grid points along the two axes.
+        Grid points along the two axes (one: the cycle's own coordinate on that axis).
     steps : int
         Maximum steps walked from each start.
     converge_tol : float
@@ -189,8 +189,9 @@ def basin_of_attraction(model, cycle, *, axes=(0, 1), span=(0.1, 0.5), n=(21, 21
         raise ValueError(f"executor must be a concurrent.futures.Executor, got {type(executor).__name__}")
     tol = resolve_tol(tol)
     z_star = sec.reduce(cycle.state)
-    xs = z_star[i] + np.linspace(-span[0], span[0], n[0])
-    ys = z_star[j] + np.linspace(-span[1], span[1], n[1])
+    # One point on an axis is the cycle's own coordinate (linspace would put it at -span).
+    xs = z_star[i] + (np.linspace(-span[0], span[0], n[0]) if n[0] > 1 else np.zeros(1))
+    ys = z_star[j] + (np.linspace(-span[1], span[1], n[1]) if n[1] > 1 else np.zeros(1))
     zs = []
     for yv in ys:
         for xv in xs:

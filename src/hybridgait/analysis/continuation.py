@@ -168,18 +168,24 @@ class Branch:
         return np.array([c.spectral_radius for c in self.cycles], float)
 
     def to_dataframe(self):
-        """The branch as a :class:`pandas.DataFrame` (one row per point)."""
+        """The branch as a :class:`pandas.DataFrame` (one row per point): the parameter,
+        the gait measures, the cycle state and the multipliers; a measure named like the
+        parameter is suffixed ``_cycle`` (``step_length_cycle``: the walked step length
+        of a branch in the controller's commanded ``step_length``)."""
         from .._optional import pandas
 
         pd = pandas("Branch.to_dataframe")
 
-        data = {self.param: self.values, "step_time": self.step_time,
-                "step_length": self.step_length, "speed": self.speed, "stable": self.stable,
-                "spectral_radius": self.spectral_radius}
+        measures = {"step_time": self.step_time, "step_length": self.step_length, "speed": self.speed,
+                    "stable": self.stable, "spectral_radius": self.spectral_radius}
         for i, name in enumerate(self.cycles[0].state_names if self.cycles else ()):
-            data[name] = self.states[:, i]
+            measures[name] = self.states[:, i]
         for i in range(self.multipliers.shape[1] if self.cycles else 0):
-            data[f"multiplier_{i}"] = self.multipliers[:, i]
+            measures[f"multiplier_{i}"] = self.multipliers[:, i]
+        # A measure named like the parameter (the closed loop's commanded step_length
+        # against the walked one) is suffixed, as in sweep's tables.
+        data = {self.param: self.values}
+        data.update({(f"{k}_cycle" if k == self.param else k): v for k, v in measures.items()})
         return pd.DataFrame(data)
 
     def __repr__(self):
@@ -298,18 +304,47 @@ class _Problem:
                                         controller=controller)
         return fz, J
 
-    def extended(self, u):
-        """``(F, [J - I, dF/dp])`` at ``u = (z, p)``; None if a map fails."""
+    def extended(self, u, one_sided=False):
+        """``(F, [J - I, dF/dp])`` at ``u = (z, p)``; None if a map fails.  ``one_sided``
+        (the start point only): at the edge of the parameter's range take ``dF/dp``
+        into the range; otherwise a neighbour outside it raises ``_InvalidParameter``,
+        which the continuation reads as the branch reaching the edge."""
         z, p = u[:-1], u[-1]
         fz, J = self.map_jacobian(z, p)
         if fz is None:
             return None
-        h = self.tol.fd_step * max(1.0, abs(p))
-        fp = self.residual(z, p + h)
-        fm = self.residual(z, p - h)
-        if fp is None or fm is None:
+        dFdp = self._parameter_derivative(z, p, fz - z, one_sided)
+        if dFdp is None:
             return None
-        return fz - z, np.column_stack([J - np.eye(self.d), (fp - fm) / (2 * h)]), J
+        return fz - z, np.column_stack([J - np.eye(self.d), dFdp]), J
+
+    def _parameter_derivative(self, z, p, r0, one_sided):
+        """``dF/dp`` at ``(z, p)`` (``r0 = F(z, p)``): a central difference, or with
+        ``one_sided`` at the edge of the parameter's valid range (``p - h`` or ``p + h``
+        outside it, or without a gait) the one-sided second-order difference into the
+        range.  None if a map fails; ``_InvalidParameter`` if a side is not valid and
+        no one-sided difference is allowed or possible."""
+        h = self.tol.fd_step * max(1.0, abs(p))
+
+        def r(q):
+            try:
+                return self.residual(z, q), None
+            except _InvalidParameter as exc:  # also _NoGait
+                return None, exc
+
+        (fp, bad_p), (fm, bad_m) = r(p + h), r(p - h)
+        if bad_p is None and bad_m is None:
+            return None if fp is None or fm is None else (fp - fm) / (2 * h)
+        if bad_p is not None and (bad_m is not None or not one_sided):
+            raise bad_p
+        if bad_m is not None and not one_sided:
+            raise bad_m
+        side = 1.0 if bad_p is None else -1.0
+        f1 = fp if bad_p is None else fm
+        f2, bad2 = r(p + 2 * side * h)
+        if f1 is None or bad2 is not None or f2 is None:
+            return None
+        return side * (-3.0 * r0 + 4.0 * f1 - f2) / (2 * h)
 
     def tangent(self, A, t_old=None, direction=1.0):
         if t_old is None:
@@ -446,32 +481,14 @@ def continue_cycles(model, param, *, start, stop, method="pseudo-arclength", ste
         require()
     if method not in ("pseudo-arclength", "natural"):
         raise ValueError(f"method must be 'pseudo-arclength' or 'natural', got {method!r}")
-    if not isinstance(start, LimitCycle):
-        raise ValueError(f"start must be a LimitCycle, got {type(start).__name__}")
-    if not start.success:
-        raise ValueError(f"start must be a converged LimitCycle, got one that failed: {start.message}")
-    if start.model is not None and start.model != model:
-        raise ValueError(f"start is a cycle of {start.model!r}, not of the model continued, {model!r}; "
-                         "find the start cycle of this model first")
+    _check_start(model, start)
     if not (isinstance(max_points, (int, np.integer)) and not isinstance(max_points, bool)
             and max_points >= 2):
         raise ValueError(f"max_points must be an integer >= 2, got {max_points!r}")
-    if isinstance(stop, bool) or not isinstance(stop, (int, float, np.integer, np.floating)) \
-            or not np.isfinite(stop):
-        raise ValueError(f"stop must be a finite value of {param}, got {stop!r}")
-    stop = float(stop)
+    stop = _check_stop(param, p0, stop)
     check_positive_number("locate_tol", locate_tol, "arclength")
-    if stop == p0:
-        raise ValueError(f"stop must differ from the start value {param} = {p0!r}")
     direction = np.sign(stop - p0)
-    step = abs(stop - p0) / 50 if step is None else float(step)
-    if not (step > 0 and np.isfinite(step)):
-        raise ValueError(f"step must be > 0 and finite, got {step!r}")
-    min_step = step / 1000 if min_step is None else float(min_step)
-    max_step = 4 * step if max_step is None else float(max_step)
-    if not 0 < min_step <= step <= max_step:
-        raise ValueError(f"the steps must satisfy 0 < min_step <= step <= max_step, got min_step="
-                         f"{min_step!r}, step={step!r}, max_step={max_step!r}")
+    step, min_step, max_step = _check_steps(abs(stop - p0), step, min_step, max_step)
     prob = _Problem(model, param, start.period, tol, integrator, setter, backend, controller)
     check_changeable(model, controller, param, prob.kind, p0, setter, direction)
     try:
@@ -481,13 +498,18 @@ def continue_cycles(model, param, *, start, stop, method="pseudo-arclength", ste
     except _InvalidParameter as exc:
         raise ValueError(f"stop = {stop!r} is not a valid value of {param}: {exc}") from None
     u = np.r_[prob.section_at(p0).reduce(start.state), p0]
-    ext = prob.extended(u)
+    try:
+        ext = prob.extended(u, one_sided=True)  # the start may sit on the range's edge
+    except _InvalidParameter as exc:  # no valid value on either side of the start
+        ext, why = None, f": {exc}"
+    else:
+        why = ""
     if ext is None:
         return Branch(param, start.period, np.array([p0]), (start,), (), False, "failed_start",
-                      "the start cycle's map fails at its own parameter", model)
-    F, A, J = ext
+                      f"the start cycle's map fails at its own parameter{why}", model)
+    _, A, J = ext
     t = prob.tangent(A, direction=direction) if method == "pseudo-arclength" else None
-    us, Js, cycles, ts = [u], [J], [start], [t]
+    us, Js, cycles = [u], [J], [start]
     status, message, ds = "max_points", f"stopped after {max_points} points", step
     bar = progress_bar(total=max_points, desc=f"continuation in {param}", unit="pt", enabled=progress)
     bar.update()
@@ -495,26 +517,7 @@ def continue_cycles(model, param, *, start, stop, method="pseudo-arclength", ste
     try:
         while len(us) < max_points:
             try:
-                if method == "natural":
-                    p_new = u[-1] + direction * ds
-                    if direction * (p_new - stop) > 0:
-                        p_new = stop
-                    # Secant predictor in z once two points exist.
-                    z_pred = u[:-1] if len(us) < 2 else u[:-1] + (us[-1][:-1] - us[-2][:-1]) * (
-                        (p_new - u[-1]) / (us[-1][-1] - us[-2][-1]))
-                    c = prob.solve(p_new, prob.section_at(p_new).lift(z_pred))
-                    ok = c.success and c.period == prob.period
-                    new = (np.r_[prob.section_at(p_new).reduce(c.state), p_new], c.jacobian, c) if ok else None
-                    iters = c.iterations if ok else 99
-                else:
-                    r = prob.correct(u + ds * t, t)
-                    new = None
-                    if r is not None:
-                        u_new, (F, A, J), iters = r
-                        # Reject a corrector that jumped to another part of the curve.
-                        if np.linalg.norm(u_new - u) < MAX_CORRECTOR_JUMP * ds:
-                            t_new = prob.tangent(A, t)
-                            new = (u_new, J, None)
+                new, iters, t_new = _advance(prob, method, us, t, ds, direction, stop)
             except _InvalidParameter as exc:  # the step left the parameter's valid range
                 new, invalid = None, exc
             if new is None:
@@ -534,14 +537,8 @@ def continue_cycles(model, param, *, start, stop, method="pseudo-arclength", ste
             u_new, J_new, c = new
             crossed = direction * (u_new[-1] - stop) >= 0
             if method == "pseudo-arclength" and crossed:
-                # Land exactly on stop: a natural corrector at p = stop from the secant.
-                frac = (stop - u[-1]) / (u_new[-1] - u[-1])
-                z_pred = u[:-1] + frac * (u_new[:-1] - u[:-1])
-                c = prob.solve(stop, prob.section_at(stop).lift(z_pred))
-                if c.success:
-                    u_new, J_new = np.r_[prob.section_at(stop).reduce(c.state), stop], c.jacobian
-                else:
-                    c = None
+                u_new, J_new, c = _land_on_stop(prob, u, u_new, J_new, stop)
+                landed = c is not None
             if c is None:
                 c = prob.cycle(u_new)
                 if not c.success:
@@ -556,12 +553,14 @@ def continue_cycles(model, param, *, start, stop, method="pseudo-arclength", ste
             cycles.append(c)
             bar.update()
             bar.set_postfix_str(f"{param}={u_new[-1]:.6g}")
-            if method == "pseudo-arclength":
-                t = t_new if not crossed else t
-                ts.append(t)
+            if method == "pseudo-arclength" and not crossed:
+                t = t_new
             u = u_new
             if crossed:
                 status, message = "reached_stop", f"reached {param} = {stop:g}"
+                if method == "pseudo-arclength" and not landed:  # the last point is past stop
+                    message = (f"reached {param} = {u[-1]:.8g}, past stop = {stop:g} (Newton at stop "
+                               "itself did not converge)")
                 break
             if iters <= 3:
                 ds = min(ds * 1.5, max_step)
@@ -578,6 +577,89 @@ def continue_cycles(model, param, *, start, stop, method="pseudo-arclength", ste
     values = np.array([x[-1] for x in us])
     return Branch(param, prob.period, values, tuple(cycles), tuple(bifs),
                   status == "reached_stop", status, message, model)
+
+
+def _check_start(model, start):
+    """Refuse a start that is not a converged cycle of ``model``."""
+    if not isinstance(start, LimitCycle):
+        raise ValueError(f"start must be a LimitCycle, got {type(start).__name__}")
+    if not start.success:
+        raise ValueError(f"start must be a converged LimitCycle, got one that failed: {start.message}")
+    if start.model is not None and start.model != model:
+        raise ValueError(f"start is a cycle of {start.model!r}, not of the model continued, {model!r}; "
+                         "find the start cycle of this model first")
+
+
+def _check_stop(param, p0, stop):
+    """``stop`` as a float, refused unless finite and away from the start value ``p0``."""
+    if isinstance(stop, bool) or not isinstance(stop, (int, float, np.integer, np.floating)) \
+            or not np.isfinite(stop):
+        raise ValueError(f"stop must be a finite value of {param}, got {stop!r}")
+    if float(stop) == p0:
+        raise ValueError(f"stop must differ from the start value {param} = {p0!r}")
+    return float(stop)
+
+
+def _check_steps(span, step, min_step, max_step):
+    """``(step, min_step, max_step)`` with their defaults (``span / 50``, ``step / 1000``,
+    ``4 step``; ``span = |stop - p0|``), refused unless ``0 < min <= step <= max``."""
+    def number(name, v):
+        if isinstance(v, bool) or not isinstance(v, (int, float, np.integer, np.floating)):
+            raise ValueError(f"{name} must be a finite number > 0, got {v!r}")
+        return float(v)
+
+    step = span / 50 if step is None else number("step", step)
+    if not (step > 0 and np.isfinite(step)):
+        raise ValueError(f"step must be > 0 and finite, got {step!r}")
+    min_step = step / 1000 if min_step is None else number("min_step", min_step)
+    max_step = 4 * step if max_step is None else number("max_step", max_step)
+    if not 0 < min_step <= step <= max_step:
+        raise ValueError(f"the steps must satisfy 0 < min_step <= step <= max_step, got min_step="
+                         f"{min_step!r}, step={step!r}, max_step={max_step!r}")
+    return step, min_step, max_step
+
+
+def _advance(prob, method, us, t, ds, direction, stop):
+    """One predictor-corrector step of size ``ds`` from the last point ``us[-1]``.
+
+    Returns ``(new, iterations, tangent)``; ``new`` is ``(u, J, cycle or None)`` or
+    ``None`` when the corrector failed.  Natural: the parameter moves by ``ds`` (not
+    past ``stop``), ``z`` is predicted by the secant once two points exist, and Newton
+    solves at the new parameter.  Pseudo-arclength: the Euler predictor along the
+    tangent ``t`` and the corrector orthogonal to it; a corrector that jumps farther
+    than ``MAX_CORRECTOR_JUMP * ds`` (to another part of the curve) is rejected.
+    Raises ``_InvalidParameter`` when the step leaves the parameter's valid range.
+    """
+    u = us[-1]
+    if method == "natural":
+        p_new = u[-1] + direction * ds
+        if direction * (p_new - stop) > 0:
+            p_new = stop
+        z_pred = u[:-1] if len(us) < 2 else u[:-1] + (us[-1][:-1] - us[-2][:-1]) * (
+            (p_new - u[-1]) / (us[-1][-1] - us[-2][-1]))
+        c = prob.solve(p_new, prob.section_at(p_new).lift(z_pred))
+        if not (c.success and c.period == prob.period):
+            return None, 99, None
+        return (np.r_[prob.section_at(p_new).reduce(c.state), p_new], c.jacobian, c), c.iterations, None
+    r = prob.correct(u + ds * t, t)
+    if r is None:
+        return None, 99, None
+    u_new, (_, A, J), iters = r
+    if np.linalg.norm(u_new - u) >= MAX_CORRECTOR_JUMP * ds:
+        return None, iters, None
+    return (u_new, J, None), iters, prob.tangent(A, t)
+
+
+def _land_on_stop(prob, u, u_new, J_new, stop):
+    """A pseudo-arclength point past ``stop`` moved exactly onto it: a natural corrector
+    at ``p = stop`` from the secant between ``u`` and ``u_new``.  Returns
+    ``(u, J, cycle)``, with the point past ``stop`` and no cycle where it fails."""
+    frac = (stop - u[-1]) / (u_new[-1] - u[-1])
+    z_pred = u[:-1] + frac * (u_new[:-1] - u[:-1])
+    c = prob.solve(stop, prob.section_at(stop).lift(z_pred))
+    if not c.success:
+        return u_new, J_new, None
+    return np.r_[prob.section_at(stop).reduce(c.state), stop], c.jacobian, c
 
 
 def _locate_all(prob, us, Js, locate_tol, method):
@@ -683,6 +765,10 @@ def switch_branch(model, param, bifurcation, *, stop, amplitudes=(1e-3, 3e-3, 1e
                          f"got {type(bifurcation).__name__}")
     if bifurcation.kind != "period_doubling":
         raise ValueError(f"bifurcation must be a period doubling, got {bifurcation.kind!r}")
+    if kwargs.get("controller") is not None:
+        raise ValueError("switch_branch switches the branches of passive walkers: its period-doubled "
+                         "Newton has no closed loop; continue a closed loop's period-2 cycle with "
+                         "continue_cycles(..., controller=...) from find_limit_cycle(period=2)")
     tol = resolve_tol(tol)
     setter = kwargs.get("setter")
     check_param(model, param, setter)

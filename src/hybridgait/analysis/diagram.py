@@ -160,8 +160,16 @@ def bifurcation_diagram(model, param, values, *, x0=None, transient=100, record=
         raise ValueError(f"values must be a non-empty sequence of finite values of {param}")
     check_positive_number("period_tol", period_tol, "max-norm distance")
     for name, v in (("transient", transient), ("record", record), ("max_period", max_period)):
-        if not (isinstance(v, (int, np.integer)) and v >= (0 if name == "transient" else 1)):
-            raise ValueError(f"{name} must be a non-negative integer (record, max_period >= 1), got {v!r}")
+        low = 0 if name == "transient" else 1
+        if not (isinstance(v, (int, np.integer)) and not isinstance(v, bool) and v >= low):
+            raise ValueError(f"{name} must be an integer >= {low}, got {v!r}")
+    # Every value is checked before the first is walked: a bad one must not cost the
+    # values computed before it.
+    for v in np.unique(values):
+        try:
+            set_params(model, {param: float(v)}, setter)
+        except ValueError as exc:
+            raise ValueError(f"values holds {float(v)!r}, outside the range of {param}: {exc}") from None
     tol = resolve_tol(tol)
     m0 = set_params(model, {param: values[0]}, setter)
     x = m0.default_guess() if x0 is None else check_state(m0, x0, "x0")

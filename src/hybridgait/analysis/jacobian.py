@@ -38,7 +38,7 @@ from ..hybrid.integrate import integrate_phase
 from ..hybrid.simulate import check_start_time, check_state
 from ..hybrid.model import DomainError, InvalidStateError
 from ..hybrid.tolerances import resolve_tol
-from .limit_cycle import section_message, section_success
+from .limit_cycle import check_period, section_message, section_success
 
 __all__ = ["StepJacobian", "SectionMapJacobian", "step_jacobian", "section_map_jacobian", "fd_jacobian"]
 
@@ -262,6 +262,7 @@ def section_map_jacobian(model, z, *, period=1, tol=None, method="DOP853", contr
     :class:`SectionMapJacobian` ``(z_next, J, steps)`` with ``steps`` a tuple of
     :class:`StepJacobian`; ``z_next`` and ``J`` are None if a step fails.
     """
+    check_period(period)
     hs = model.hybrid if controller is None else model.hybrid_system(controller=controller)
     sec = hs.section
     z = np.asarray(z, float)

@@ -141,10 +141,17 @@ class SectionMapResult(NamedTuple):
     message = property(section_message, doc='The failed step\'s status and reason ("" on success).')
 
 
+def check_period(period):
+    """Refuse a period that is not an integer >= 1 (steps per cycle)."""
+    if not (isinstance(period, (int, np.integer)) and not isinstance(period, bool) and period >= 1):
+        raise ValueError(f"period must be an integer >= 1, got {period!r}")
+
+
 def section_map(model, z, *, period=1, tol=None, method="DOP853", controller=None,
                 backend="scipy") -> SectionMapResult:
     """``P^period(z)`` on the section: a :class:`SectionMapResult` ``(z_next, steps)``,
     ``z_next`` None if a step fails."""
+    check_period(period)
     sec = model.hybrid.section if controller is None else model.hybrid_system(controller=controller).section
     x = sec.lift(np.asarray(z, float))
     steps = []
@@ -172,6 +179,7 @@ def section_jacobian(model, z, *, period=1, tol=None, method="DOP853", controlle
 
     Returns None if a perturbed map fails (the gait is at the edge of existence).
     """
+    check_period(period)
     tol = resolve_tol(tol)
     z = np.asarray(z, float)
     d = z.size
@@ -252,8 +260,7 @@ def find_limit_cycle(model, guess=None, *, period=1, tol=None, method="DOP853", 
     check_model(model)
     check_options(backend, method)
     tol = resolve_tol(tol)
-    if not (isinstance(period, (int, np.integer)) and period >= 1):
-        raise ValueError(f"period must be an integer >= 1, got {period!r}")
+    check_period(period)
     if jacobian not in ("variational", "fd"):
         raise ValueError(f"jacobian must be 'variational' or 'fd', got {jacobian!r}")
     if max_iter is not None and not (isinstance(max_iter, (int, np.integer)) and not isinstance(max_iter, bool)

@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import re
 from concurrent.futures import Executor, ProcessPoolExecutor, as_completed
 from pathlib import Path
 
@@ -35,7 +36,7 @@ from ..hybrid.model import DomainError, InvalidStateError
 from ..hybrid.tolerances import resolve_tol
 from .params import check_changeable, check_param, closed_loop_param, system_at
 from .energetics import check_energy_hooks, energy_budget, period_trajectory
-from .limit_cycle import find_limit_cycle
+from .limit_cycle import check_period, find_limit_cycle
 from .step_map import step_map
 
 __all__ = ["sweep", "default_executor", "closed_loop_guess"]
@@ -147,32 +148,75 @@ def _run_line(model, names, points, seed, period, tol, setter=None, backend="sci
 
 
 def _read_results(path):
-    """Finished lines of a results file, ``{key: rows}``.
+    """The study header and the finished lines of a results file, ``(study, {key: rows})``
+    (``study`` None in a file without one, written by an earlier version).
 
     A run killed while appending leaves a partial last line (no final newline): it is
     dropped, and cut from the file so that the next record starts on a line of its
-    own.  Any other line that is not a JSON record is an error, not a silent skip.
+    own, but only once every complete line has been read as a sweep record.  Any
+    other line that is not a record is an error, not a silent skip, and leaves the
+    file as it was.
     """
     text = path.read_text()
+    complete = text
     if text and not text.endswith("\n"):
         head, _, tail = text.rpartition("\n")
         try:
             json.loads(tail)
-            text += "\n"
+            complete = text + "\n"
         except json.JSONDecodeError:
-            text = head + "\n" if head else ""
-        path.write_text(text)
-    done = {}
-    for i, line in enumerate(text.splitlines(), 1):
+            complete = head + "\n" if head else ""
+    study, done = None, {}
+    for i, line in enumerate(complete.splitlines(), 1):
         if not line.strip():
             continue
         try:
             rec = json.loads(line)
+            if "study" in rec and study is None and not done:
+                study = rec["study"]
+                continue
             done[rec["key"]] = rec["rows"]
         except (json.JSONDecodeError, KeyError, TypeError) as exc:
             raise ValueError(f"results_file {str(path)!r}: line {i} is not a sweep record ({exc}); "
                              "remove it or start a new file") from None
-    return done
+    if complete != text:
+        path.write_text(complete)
+    return study, done
+
+
+_ADDRESS = re.compile(r" at 0x[0-9a-fA-F]+")
+
+
+def _study(model, names, period, tol, setter, controller, continuation, energetics, seed):
+    """What the rows of a results file depend on besides their lines' keys and grid
+    values: the file's header, checked when a sweep resumes from it.  The backend is
+    left out (both give the same numbers to the integration tolerance), and so are
+    the grids (each line is checked against its points)."""
+    def text(obj):
+        return None if obj is None else _ADDRESS.sub("", repr(obj))
+
+    ctrl = None
+    if controller is not None:
+        ctrl = {"controller": text(controller),
+                "controller_model": text(getattr(controller, "controller_model", None)),
+                "gain_scale": float(getattr(controller, "gain_scale", 1.0))}
+    return {"model": text(model), "params": list(names), "period": int(period), "tol": text(tol),
+            "setter": text(setter), "controller": ctrl, "continuation": bool(continuation),
+            "energetics": bool(energetics), "seed": None if seed is None else [float(v) for v in seed]}
+
+
+def _check_study(path, stored, study):
+    """Refuse to resume from a file whose header is another study's."""
+    diff = [k for k in study if k != "seed" and stored.get(k) != study[k]]
+    a, b = stored.get("seed"), study["seed"]
+    if (a is None) != (b is None) or (a is not None and not (
+            len(a) == len(b) and np.allclose(a, b, rtol=1e-6, atol=1e-9))):
+        diff.append("seed")
+    if diff:
+        k = diff[0]
+        raise ValueError(f"results_file {str(path)!r} was written by another sweep: its "
+                         f"{', '.join(diff)} differ (the file has {k}={stored.get(k)!r}, this sweep "
+                         f"{k}={study[k]!r}); use a new file for this study")
 
 
 def _check_record(path, key, rows, names, points, energetics=False):
@@ -285,11 +329,68 @@ def sweep(model, params, *, start=None, period=1, continuation=True, executor=No
         (and ``results_file``, if given, resumes the rest).
     """
     from .._optional import pandas
-    from ..hybrid.simulate import check_model, check_options, check_state
+    from ..hybrid.simulate import check_model, check_options
 
     check_model(model)
     check_options(backend)
     pd = pandas("sweep")
+    names, kinds, base, grids = _check_grid(model, controller, params, setter)
+    _check_run_options(model, executor, max_workers, period, energetics)
+    path = Path(results_file) if results_file is not None else None
+    if path is not None and not path.parent.is_dir():
+        raise FileNotFoundError(f"results_file {str(path)!r}: its directory does not exist")
+    tol = resolve_tol(tol)
+    seed = _seed(model, start, controller, period, tol, backend) if continuation else None
+    two_stage = continuation and len(names) == 2
+    stage1 = _first_stage(grids, base, seed, continuation)
+    keys = set(stage1)
+    if two_stage:
+        keys |= {f"line{i}_{d}" for i in range(grids[0].size) for d in ("down", "up")}
+    done = {}
+    if path is not None:
+        study = _study(model, names, period, tol, setter, controller, continuation, energetics, seed)
+        done = _open_results(path, study)
+        foreign = sorted(set(done) - keys)
+        if foreign:
+            raise ValueError(f"results_file {str(path)!r} holds lines {foreign[:3]} that this sweep "
+                             "does not have: it was written by another sweep (another grid, "
+                             "continuation setting or dimension); use a new file for this grid")
+
+    total = int(np.prod([g.size for g in grids])) + (grids[0].size if two_stage else 0)
+    line = (fresh_copy(model), names, period, tol, setter, backend, controller, kinds, energetics)
+    own = executor is None
+    runner = _Lines(default_executor(max_workers) if own else executor, line, done, path, total, progress)
+    try:
+        runner.run(stage1)
+        if two_stage:
+            runner.run(_second_stage(model, names, grids, base, done))
+    except KeyboardInterrupt:  # stopped by the user: the finished lines are the result
+        runner.interrupted = True
+        runner.cancel()
+    finally:
+        runner.close(own)
+    return _table(pd, done, names, two_stage, runner.interrupted)
+
+
+def _open_results(path, study):
+    """The finished lines of a results file, after checking its study header; a new (or
+    empty) file gets the header.  A file without one (an earlier version's) is resumed
+    with a warning: what it was computed with cannot be checked."""
+    stored, done = _read_results(path) if path.exists() else (None, {})
+    if stored is not None:
+        _check_study(path, stored, study)
+    elif done:
+        import warnings
+
+        warnings.warn(f"results_file {str(path)!r} has no study header (an earlier version wrote it): "
+                      "only its grid values can be checked against this sweep", stacklevel=3)
+    else:
+        path.write_text(json.dumps({"study": study}) + "\n")
+    return done
+
+
+def _check_grid(model, controller, params, setter):
+    """``(names, kinds, base values, grids)`` of a sweep's ``params``, checked."""
     if not isinstance(params, dict) or not 1 <= len(params) <= 2:
         raise ValueError(f"params must be a dict of one or two name -> values items, got {params!r}")
     names = tuple(params)
@@ -300,7 +401,7 @@ def sweep(model, params, *, start=None, period=1, continuation=True, executor=No
     for i, n in enumerate(names):
         check_changeable(model, controller, n, None if kinds is None else kinds[i], base[i], setter)
     grids = []
-    for i, n in enumerate(names):
+    for n in names:
         try:
             v = np.asarray(params[n], float).ravel()
         except (TypeError, ValueError):
@@ -310,125 +411,139 @@ def sweep(model, params, *, start=None, period=1, continuation=True, executor=No
                              f"got {params[n]!r}")
         grids.append(v)
     _check_grid_values(model, controller, names, kinds, grids, setter)
+    return names, kinds, base, grids
+
+
+def _check_run_options(model, executor, max_workers, period, energetics):
+    """Refuse a sweep's executor, worker count, period or energetics flag early."""
     if executor is not None and not isinstance(executor, Executor) and not hasattr(executor, "submit"):
         raise ValueError(f"executor must be a concurrent.futures.Executor, got {type(executor).__name__}")
     if max_workers is not None and not (isinstance(max_workers, (int, np.integer))
                                         and not isinstance(max_workers, bool) and max_workers >= 1):
         raise ValueError(f"max_workers must be an integer >= 1 or None, got {max_workers!r}")
-    if not (isinstance(period, (int, np.integer)) and not isinstance(period, bool) and period >= 1):
-        raise ValueError(f"period must be an integer >= 1, got {period!r}")
+    check_period(period)
     if not isinstance(energetics, (bool, np.bool_)):
         raise ValueError(f"energetics must be True or False, got {energetics!r}")
     if energetics:
         check_energy_hooks(model)
-    path = Path(results_file) if results_file is not None else None
-    if path is not None and not path.parent.is_dir():
-        raise FileNotFoundError(f"results_file {str(path)!r}: its directory does not exist")
-    tol = resolve_tol(tol)
-    seed = None
-    if continuation:
-        if start is None:
-            guess = None if controller is None else closed_loop_guess(model, controller, tol=tol, backend=backend)
-            start = find_limit_cycle(model, guess, tol=tol, period=period, backend=backend,
-                                     controller=controller)
-        seed = getattr(start, "state", start)
-        if seed is not None and not hasattr(start, "state"):
-            seed = check_state(model, seed, "start")
-        seed = None if seed is None or not np.all(np.isfinite(seed)) else np.asarray(seed, float)
 
-    # Task lists, in two stages (the 2-D lines need the spine's cycles as seeds).
+
+def _seed(model, start, controller, period, tol, backend):
+    """The continuation's seed state at the base model, or None (no gait there)."""
+    from ..hybrid.simulate import check_state
+
+    if start is None:
+        guess = None if controller is None else closed_loop_guess(model, controller, tol=tol, backend=backend)
+        start = find_limit_cycle(model, guess, tol=tol, period=period, backend=backend,
+                                 controller=controller)
+    seed = getattr(start, "state", start)
+    if seed is not None and not hasattr(start, "state"):
+        seed = check_state(model, seed, "start")
+    return None if seed is None or not np.all(np.isfinite(seed)) else np.asarray(seed, float)
+
+
+def _first_stage(grids, base, seed, continuation):
+    """The first stage's tasks ``key -> (points, seed)``: every point on its own without
+    continuation; else the two lines of a 1-D sweep, or the spine of a 2-D one."""
     if not continuation:
-        mesh = [tuple(p) for p in np.array(np.meshgrid(*grids, indexing="ij")).reshape(len(names), -1).T]
-        stage1 = {f"p{i}": ([pt], None) for i, pt in enumerate(mesh)}
-    elif len(names) == 1:
-        down, up = _split(grids[0], base[0])
-        stage1 = {"down": ([(grids[0][i],) for i in down], seed),
-                  "up": ([(grids[0][i],) for i in up], seed)}
-    else:
-        down, up = _split(grids[0], base[0])
-        b1 = base[1]
-        stage1 = {"spine_down": ([(grids[0][i], b1) for i in down], seed),
-                  "spine_up": ([(grids[0][i], b1) for i in up], seed)}
+        mesh = np.array(np.meshgrid(*grids, indexing="ij")).reshape(len(grids), -1).T
+        return {f"p{i}": ([tuple(pt)], None) for i, pt in enumerate(mesh)}
+    down, up = _split(grids[0], base[0])
+    if len(grids) == 1:
+        return {"down": ([(grids[0][i],) for i in down], seed),
+                "up": ([(grids[0][i],) for i in up], seed)}
+    b1 = base[1]
+    return {"spine_down": ([(grids[0][i], b1) for i in down], seed),
+            "spine_up": ([(grids[0][i], b1) for i in up], seed)}
 
-    keys = set(stage1)
-    if continuation and len(names) == 2:
-        keys |= {f"line{i}_{d}" for i in range(grids[0].size) for d in ("down", "up")}
-    done = {}
-    if path is not None and path.exists():
-        done = _read_results(path)
-        foreign = sorted(set(done) - keys)
-        if foreign:
-            raise ValueError(f"results_file {str(path)!r} holds lines {foreign[:3]} that this sweep "
-                             "does not have: it was written by another sweep (another grid, "
-                             "continuation setting or dimension); use a new file for this grid")
 
-    total = int(np.prod([g.size for g in grids])) + (grids[0].size if continuation and len(names) == 2 else 0)
-    bar = None
-    if progress:
-        try:
-            from tqdm.auto import tqdm
+def _second_stage(model, names, grids, base, done):
+    """A 2-D sweep's lines along the second parameter, seeded by the spine's cycles."""
+    spine = {}
+    for key in ("spine_down", "spine_up"):
+        for r in done[key]:
+            spine[r[names[0]]] = r
+    d1, u1 = _split(grids[1], base[1])
+    stage = {}
+    names_state = tuple(model.state_names)
+    for i, a in enumerate(grids[0]):
+        r = spine[float(a)]
+        sd = np.array([r[n] for n in names_state]) if r["exists"] else None
+        # The spine point itself is the first point of the downward line.
+        stage[f"line{i}_down"] = ([(a, grids[1][j]) for j in d1], sd)
+        stage[f"line{i}_up"] = ([(a, grids[1][j]) for j in u1], sd)
+    return stage
 
-            bar = tqdm(total=total, desc="sweep", unit="pt")
-        except ImportError:  # pragma: no cover - tqdm optional
-            bar = None
-    own = executor is None
-    ex = default_executor(max_workers) if own else executor
-    fm = fresh_copy(model)
-    interrupted = False
-    pending = []  # every submitted task: cancelled if the user stops the sweep
-    try:
-        def run(tasks):
-            futures = {}
-            for key, (pts, sd) in tasks.items():
-                if key in done:
-                    _check_record(path, key, done[key], names, pts, energetics)
-                    if bar is not None:
-                        bar.update(len(done[key]))
-                    continue
-                if not pts:
-                    done[key] = []
-                    continue
-                fut = ex.submit(_run_line, fm, names, pts, sd, period, tol, setter, backend,
-                                controller, kinds, energetics)
-                futures[fut] = key
-                pending.append(fut)
-            for fut in as_completed(futures):
-                key = futures[fut]
-                rows = fut.result()
-                done[key] = rows
-                if path is not None:
-                    with path.open("a") as fh:
-                        fh.write(json.dumps({"key": key, "rows": rows}) + "\n")
-                if bar is not None:
-                    bar.update(len(rows))
 
-        run(stage1)
-        if continuation and len(names) == 2:
-            spine = {}
-            for key in ("spine_down", "spine_up"):
-                for r in done[key]:
-                    spine[r[names[0]]] = r
-            d1, u1 = _split(grids[1], base[1])
-            stage2 = {}
-            names_state = tuple(model.state_names)
-            for i, a in enumerate(grids[0]):
-                r = spine[float(a)]
-                sd = np.array([r[n] for n in names_state]) if r["exists"] else None
-                # The spine point itself is the first point of the downward line.
-                stage2[f"line{i}_down"] = ([(a, grids[1][j]) for j in d1], sd)
-                stage2[f"line{i}_up"] = ([(a, grids[1][j]) for j in u1], sd)
-            run(stage2)
-    except KeyboardInterrupt:  # stopped by the user: the finished lines are the result
-        interrupted = True
-        for fut in pending:  # on any executor, the lines not started are dropped
+class _Lines:
+    """Runs a sweep's lines on an executor.
+
+    ``line`` holds the arguments of :func:`_run_line` other than the points and seed:
+    ``(model, names, period, tol, setter, backend, controller, kinds, energetics)``.
+    The runner skips the lines already in ``done`` (read from ``path``), appends each
+    finished line to ``path``, counts points on a progress bar, and can cancel what was
+    submitted when the user stops the sweep."""
+
+    def __init__(self, executor, line, done, path, total, progress):
+        self.executor, self.line, self.done, self.path = executor, line, done, path
+        self.pending = []  # every submitted task: cancelled if the user stops the sweep
+        self.interrupted = False
+        self.bar = None
+        if progress:
+            try:
+                from tqdm.auto import tqdm
+
+                self.bar = tqdm(total=total, desc="sweep", unit="pt")
+            except ImportError:  # pragma: no cover - tqdm optional
+                self.bar = None
+
+    def _advance(self, n):
+        if self.bar is not None:
+            self.bar.update(n)
+
+    def run(self, tasks):
+        """Run ``tasks`` (``key -> (points, seed)``) and wait for all of them."""
+        done, (model, names, period, tol, setter, backend, controller, kinds, energetics) = self.done, self.line
+        futures = {}
+        for key, (pts, sd) in tasks.items():
+            if key in done:
+                _check_record(self.path, key, done[key], names, pts, energetics)
+                self._advance(len(done[key]))
+                continue
+            if not pts:
+                done[key] = []
+                continue
+            fut = self.executor.submit(_run_line, model, names, pts, sd, period, tol, setter, backend,
+                                       controller, kinds, energetics)
+            futures[fut] = key
+            self.pending.append(fut)
+        for fut in as_completed(futures):
+            key = futures[fut]
+            rows = fut.result()
+            done[key] = rows
+            if self.path is not None:
+                with self.path.open("a") as fh:
+                    fh.write(json.dumps({"key": key, "rows": rows}) + "\n")
+            self._advance(len(rows))
+
+    def cancel(self):
+        """Drop the lines not started (on any executor)."""
+        for fut in self.pending:
             fut.cancel()
-    finally:
-        if bar is not None:
-            bar.close()
+
+    def close(self, own):
+        """Close the progress bar, and shut down the executor if the sweep made it."""
+        if self.bar is not None:
+            self.bar.close()
         if own:
-            ex.shutdown(wait=not interrupted, cancel_futures=interrupted)
-    keys = [k for k in done if not (continuation and len(names) == 2 and k.startswith("spine"))]
-    if interrupted and continuation and len(names) == 2 and not any(k.startswith("line") for k in done):
+            self.executor.shutdown(wait=not self.interrupted, cancel_futures=self.interrupted)
+
+
+def _table(pd, done, names, two_stage, interrupted):
+    """The sweep's table: every finished line's rows (a 2-D sweep's spine only when no
+    line along the second parameter finished), sorted by the parameters."""
+    keys = [k for k in done if not (two_stage and k.startswith("spine"))]
+    if interrupted and two_stage and not any(k.startswith("line") for k in done):
         keys = list(done)  # only the spine finished: it is what there is
     rows = [r for k in keys for r in done[k]]
     columns = list(names) + ["exists", "stable", "status", "message"]
