@@ -299,6 +299,37 @@ def test_terrain_on_floor_steps_matches_the_api(tmp_path):
     assert rc == 2 and "model length units of floor height" in err
 
 
+def test_terrain_on_slopes_and_floor_steps_matches_the_api():
+    # --height-sigma adds Gaussian floor steps to the Gaussian slopes; with --chain N
+    # both are discretized, N ramps x N floor steps (a DiscreteTerrain; 2 x 2 here, a
+    # chain of 16 step maps per mesh point).
+    from hybridgait.analysis import DiscreteHeights, DiscreteSlopes, DiscreteTerrain, first_passage, markov_mfpt
+
+    model = hg.RimlessWheel()
+    cycle = hg.find_limit_cycle(model)
+    rc, out, err = run("terrain", "rimless", "--sigma", "0.008", "--height-sigma", "0.012", "--walkers", "6",
+                       "--max-steps", "80", "--seed", "2", "--json")
+    assert rc == 0, err
+    doc = json.loads(out)["first_passage"]
+    ref = first_passage(model, cycle, sigma=0.008, height_sigma=0.012, walkers=6, max_steps=80, seed=2)
+    assert (doc["failures"], doc["attempts"]) == (ref.failures, ref.attempts)
+    assert (doc["terrain"], doc["sigma"], doc["height_sigma"]) == ("slopes_and_floor_steps", 0.008, 0.012)
+    rc, out, err = run("terrain", "rimless", "--sigma", "0.008", "--height-sigma", "0.012", "--walkers", "6",
+                       "--max-steps", "80", "--chain", "2", "--refine", "0", "--no-progress", "--json")
+    assert rc == 0, err
+    terrain = DiscreteTerrain(DiscreteSlopes.gaussian(0.008, 2), DiscreteHeights.gaussian(0.012, 2))
+    doc = json.loads(out)
+    assert doc["markov_chain"]["mfpt"] == pytest.approx(markov_mfpt(model, cycle, terrain=terrain, refine=0).mfpt,
+                                                        rel=1e-9)
+    assert doc["first_passage"]["attempts"] == first_passage(model, cycle, terrain=terrain, walkers=6,
+                                                             max_steps=80).attempts
+    assert doc["markov_chain"]["terrain"] == "slopes_and_floor_steps"
+    rc, out, err = run("terrain", "rimless", "--sigma", "0.01", "--height-sigma", "0.01", "--floor-steps")
+    assert rc == 2 and "give one of them" in err
+    rc, out, err = run("terrain", "rimless", "--sigma", "0.01", "--height-sigma", "-1")
+    assert rc == 2 and "--height-sigma must be a number > 0" in err
+
+
 def test_outputs_into_a_missing_directory_are_refused_before_computing(tmp_path):
     rc, out, err = run("cycle", "compass", "--save", tmp_path / "no_such_dir" / "c.json")
     assert rc == 2 and "does not exist" in err and out == ""

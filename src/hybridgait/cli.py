@@ -10,6 +10,7 @@
     hybridgait terrain compass --sigma 0.003 --backend fast   # falls on random slopes
     hybridgait terrain compass --sigma 0.0045 --chain 7 --backend fast   # and the Markov chain
     hybridgait terrain compass --sigma 0.006 --floor-steps --chain 7 --backend fast   # on floor steps
+    hybridgait terrain rimless --sigma 0.008 --height-sigma 0.012 --chain 5   # on both at once
     hybridgait show cycle.json                         # a saved result
 
 Every model parameter is an option (``--gamma 0.05``, ``--mH 12``).  ``--json``
@@ -512,6 +513,14 @@ def cmd_terrain(args, extra):
     what = "model length units of floor height" if args.floor_steps else "rad"
     if not (math.isfinite(args.sigma) and args.sigma > 0):
         raise CliError(f"--sigma must be a number > 0 ({what}), got {args.sigma}")
+    both = args.height_sigma is not None  # slopes and floor steps at once
+    if both and args.floor_steps:
+        raise CliError("--height-sigma adds floor steps to the random slopes of --sigma; --floor-steps "
+                       "makes --sigma the floor steps: give one of them")
+    if both and not (math.isfinite(args.height_sigma) and args.height_sigma > 0):
+        raise CliError(f"--height-sigma must be a number > 0 (model length units of floor height), "
+                       f"got {args.height_sigma}")
+    kind = "slopes_and_floor_steps" if both else "floor_steps" if args.floor_steps else "slopes"
     model = build_model(args.model, extra)
     if not getattr(model, "slope_angles", ()):
         raise CliError(f"terrain needs a passive slope walker, not {args.model!r}")
@@ -532,16 +541,22 @@ def cmd_terrain(args, extra):
             gs_floor = gsn_floor = None
     if args.chain is not None and not cycle.stable:
         raise CliError("--chain needs a stable gait (its mesh is whitened by the gait's linearization)")
-    if args.chain is not None and args.floor_steps and gs_floor is None:
+    if args.chain is not None and (args.floor_steps or both) and gs_floor is None:
         raise CliError("--floor-steps --chain needs the gait's floor-height linearization (its mesh is "
                        "whitened by it), and a perturbed floor step did not complete")
     terrain = chain = None
     if args.chain is not None:  # Monte Carlo walks the chain's cells, for a comparison
-        from .analysis.terrain import DiscreteHeights, DiscreteSlopes
+        from .analysis.terrain import DiscreteHeights, DiscreteSlopes, DiscreteTerrain
 
-        terrain = (DiscreteHeights if args.floor_steps else DiscreteSlopes).gaussian(args.sigma, args.chain)
+        if both:
+            terrain = DiscreteTerrain(DiscreteSlopes.gaussian(args.sigma, args.chain),
+                                      DiscreteHeights.gaussian(args.height_sigma, args.chain))
+        else:
+            terrain = (DiscreteHeights if args.floor_steps else DiscreteSlopes).gaussian(args.sigma, args.chain)
     if terrain is not None:
         ground = {"terrain": terrain}
+    elif both:
+        ground = {"sigma": args.sigma, "height_sigma": args.height_sigma}
     else:
         ground = {"height_sigma": args.sigma} if args.floor_steps else {"sigma": args.sigma}
     fp = first_passage(model, cycle, **ground, walkers=args.walkers, max_steps=args.max_steps,
@@ -559,7 +574,7 @@ def cmd_terrain(args, extra):
     payload = {"model": _model_json(args.model, model), "cycle": _cycle_json(cycle),
                "gait_sensitivity_norm": _num(gsn) if gsn is not None else None,
                "gait_sensitivity_norm_floor_height": _num(gsn_floor) if gsn_floor is not None else None,
-               "first_passage": {"terrain": "floor_steps" if args.floor_steps else "slopes",
+               "first_passage": {"terrain": kind,
                                  "sigma": fp.sigma, "height_sigma": fp.height_sigma, "ramps": args.chain,
                                  "walkers": fp.walkers, "max_steps": fp.max_steps,
                                  "seed": fp.seed, "failures": fp.failures, "attempts": fp.attempts,
@@ -567,7 +582,7 @@ def cmd_terrain(args, extra):
                                  "no_failure": fp.failures == 0,  # then mfpt and the upper end are inf (null)
                                  "interrupted": fp.interrupted}}
     if chain is not None:
-        payload["markov_chain"] = {"terrain": "floor_steps" if args.floor_steps else "slopes",
+        payload["markov_chain"] = {"terrain": kind,
                                    "ramps": args.chain, "mfpt": _num(chain.mfpt),
                                    "metastable_mfpt": _num(chain.metastable_mfpt),
                                    "mesh_size": chain.mesh_size, "radius": chain.radius,
@@ -691,6 +706,10 @@ def _parser():
     sp.add_argument("--floor-steps", action="store_true", dest="floor_steps",
                     help="random floor steps on the nominal slope instead of random slopes (--chain: "
                          "RAMPS equal-probability floor steps)")
+    sp.add_argument("--height-sigma", type=float, default=None, dest="height_sigma", metavar="H",
+                    help="add random floor steps of standard deviation H (model length units) to the "
+                         "random slopes, independent of them (--chain: RAMPS ramps x RAMPS floor steps, "
+                         "a DiscreteTerrain)")
     sp.add_argument("--walkers", type=int, default=100, help="walks (default 100)")
     sp.add_argument("--max-steps", type=int, default=1000, dest="max_steps",
                     help="steps after which a walk counts as surviving (default 1000)")

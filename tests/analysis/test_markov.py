@@ -9,6 +9,7 @@ import math
 import numpy as np
 import pytest
 
+import _rimless
 import hybridgait as hg
 from hybridgait.analysis import first_passage
 from hybridgait.analysis.markov import markov_mfpt
@@ -22,25 +23,6 @@ def wheel():
 
 
 TERRAIN = DiscreteSlopes.gaussian(0.012, 7)
-
-
-def closed_form_walks(m, omega0, terrain, rngs, K):
-    """Attempts until failure of each walk (K if it survives), slopes drawn as
-    first_passage draws them (one uniform number per step from each walk's rng)."""
-    c2, gl = math.cos(2 * m.alpha), 2 * m.g / m.l
-    out = []
-    for rng in rngs:
-        slopes = m.gamma + terrain.sample(rng, K)
-        w, prev, n = omega0, m.gamma, K
-        for k, gk in enumerate(slopes):
-            phi0 = m.alpha - prev
-            if phi0 > 0 and w * w <= gl * (1 - math.cos(phi0)):
-                n = k + 1
-                break
-            w = c2 * math.sqrt(w * w + gl * (math.cos(phi0) - math.cos(-m.alpha - gk)))
-            prev = gk
-        out.append(n)
-    return np.array(out)
 
 
 def closed_form_mfpt(m, omega0, terrain, N=100_000, K=5000, seed=0, prev0=None):
@@ -69,8 +51,10 @@ def closed_form_mfpt(m, omega0, terrain, N=100_000, K=5000, seed=0, prev0=None):
 def test_discrete_terrain_walks_match_closed_form(wheel):
     m, cycle = wheel
     fp = first_passage(m, cycle, terrain=TERRAIN, walkers=12, max_steps=150, seed=6)
-    ref = closed_form_walks(m, abs(cycle.state[1]), TERRAIN,
-                            [np.random.default_rng([6, i]) for i in range(12)], 150)
+    # first_passage draws each walk's ramps from its own stream default_rng([seed, i])
+    # (one uniform number a step); the closed form walks them (tests/analysis/_rimless.py).
+    S = np.array([TERRAIN.sample(np.random.default_rng([6, i]), 150) for i in range(12)])
+    ref, _ = _rimless.walks(m, abs(cycle.state[1]), lambda k: m.gamma + S[:, k], lambda k: 0.0, 12, 150)
     np.testing.assert_array_equal(fp.steps + fp.failed, ref)
     assert fp.terrain == TERRAIN and fp.sigma == pytest.approx(TERRAIN.std)
 

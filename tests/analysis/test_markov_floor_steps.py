@@ -21,6 +21,7 @@ import math
 import numpy as np
 import pytest
 
+import _rimless
 import hybridgait as hg
 from hybridgait.analysis import DiscreteHeights, first_passage, markov_mfpt, terrain_step
 
@@ -112,34 +113,7 @@ def test_discrete_heights():
     assert abs(np.mean(draws == t.heights[0]) - 0.2) < 0.02
 
 
-# -- the rimless wheel, in closed form ------------------------------------------------
-def wheel_walks(m, omega0, heights, N, K):
-    """Attempts until failure of N walks of a rimless wheel on its nominal slope (K where
-    a walk survives K steps), the floor steps of step ``k`` ``heights(k)`` (N,), and
-    which walks failed; from geometry,
-    energy and the impact's angular momentum (tests/analysis/test_floor_steps.py): the
-    front foot lands on the level ``h cos(gamma)`` at
-    ``th = -alpha + asin(h cos(gamma) / (2 l sin alpha))``, the impact multiplies the
-    rate by ``cos 2 alpha`` and turns the stance spoke to ``th + 2 alpha``; a step
-    fails when the wheel cannot vault over its stance spoke."""
-    a, g, c2, gl = m.alpha, m.gamma, math.cos(2 * m.alpha), 2 * m.g / m.l
-    w = np.broadcast_to(np.asarray(omega0, float), (N,)).copy()
-    th = np.full(N, a)
-    alive, attempts = np.ones(N, bool), np.full(N, K)
-    for k in range(K):
-        if not alive.any():
-            break
-        psi0 = th - g
-        dead = alive & (psi0 > 0) & (w * w <= gl * (1 - np.cos(psi0)))
-        attempts[dead] = k + 1
-        alive &= ~dead
-        th1 = -a + np.arcsin(heights(k) * math.cos(g) / (2 * m.l * math.sin(a)))
-        w = np.where(alive, c2 * np.sqrt(np.where(alive, w * w + gl * (np.cos(psi0) - np.cos(th1 - g)), 1.0)),
-                     w)
-        th = np.where(alive, th1 + 2 * a, th)
-    return attempts, ~alive
-
-
+# -- the rimless wheel, in closed form (tests/analysis/_rimless.py) ---------------------
 @pytest.fixture(scope="module")
 def wheel():
     m = hg.RimlessWheel()
@@ -155,7 +129,7 @@ def test_discrete_floor_step_walks_match_closed_form(wheel):
     m, cycle = wheel
     fp = first_passage(m, cycle, terrain=WHEEL_TERRAIN, walkers=12, max_steps=150, seed=4)
     H = np.array([WHEEL_TERRAIN.sample(np.random.default_rng([4, i, 1]), 150) for i in range(12)])
-    attempts, failed = wheel_walks(m, abs(cycle.state[1]), lambda k: H[:, k], 12, 150)
+    attempts, failed = _rimless.walks(m, abs(cycle.state[1]), lambda k: m.gamma, lambda k: H[:, k], 12, 150)
     np.testing.assert_array_equal(fp.steps + fp.failed, attempts)
     np.testing.assert_array_equal(fp.failed, failed)
     assert fp.failures >= 6 and fp.sigma == 0 and fp.height_sigma == pytest.approx(WHEEL_TERRAIN.std)
@@ -166,12 +140,6 @@ def test_discrete_floor_step_walks_match_closed_form(wheel):
         first_passage(m, cycle, terrain=WHEEL_TERRAIN, height_sigma=0.01)
     with pytest.raises(ValueError, match="walks on the nominal slope"):
         first_passage(m, cycle, terrain=WHEEL_TERRAIN, sigma=0.01)
-
-
-def closed_form_mfpt(m, omega0, terrain, N=100_000, K=3000, seed=0):
-    rng = np.random.default_rng(seed)
-    attempts, failed = wheel_walks(m, omega0, lambda k: terrain.sample(rng, N), N, K)
-    return attempts.sum() / failed.sum()
 
 
 def test_failure_probability_is_the_vaulting_condition_on_each_level(wheel):
@@ -191,7 +159,7 @@ def test_failure_probability_is_the_vaulting_condition_on_each_level(wheel):
     assert r.leave_share == 0.0 and "floor_steps=7" in repr(r)
     html = r._repr_html_()
     assert "floor steps" in html
-    std_row = html.split("terrain std")[1].split("</tr>")[0]
+    std_row = html.split("floor step std")[1].split("</tr>")[0]
     assert f"{WHEEL_TERRAIN.std:.6g}"[:5] in std_row and ">m<" in std_row.replace(" ", "")
 
 
@@ -199,7 +167,7 @@ def test_chain_on_floor_steps_converges_to_the_closed_form_mfpt(wheel):
     # The grid and the refined reachable-set mesh (default settings) both land within
     # 1 % of a closed-form Monte Carlo of 1e5 walks (its own error about 0.3 %).
     m, cycle = wheel
-    ref = closed_form_mfpt(m, abs(cycle.state[1]), WHEEL_TERRAIN)
+    ref = _rimless.mfpt(m, abs(cycle.state[1]), WHEEL_TERRAIN)
     grid = markov_mfpt(m, cycle, terrain=WHEEL_TERRAIN, mesh=800, backend=_backend())
     reach = markov_mfpt(m, cycle, terrain=WHEEL_TERRAIN, backend=_backend())
     assert grid.mfpt == pytest.approx(ref, rel=0.01)

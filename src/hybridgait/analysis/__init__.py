@@ -13,8 +13,8 @@ from .limit_cycle import (LimitCycle, SectionMapResult, find_limit_cycle, sectio
 from .step_map import StepResult, step_map  # noqa: F401
 from .setters import KneedPhysical  # noqa: F401
 from .sweep import closed_loop_guess, default_executor, sweep  # noqa: F401
-from .terrain import (DiscreteHeights, DiscreteSlopes, FirstPassage, GaitSensitivity, TerrainWalk,  # noqa: F401
-                      first_passage, gait_sensitivity, gait_sensitivity_norm, terrain_step,
+from .terrain import (DiscreteHeights, DiscreteSlopes, DiscreteTerrain, FirstPassage, GaitSensitivity,  # noqa: F401
+                      TerrainWalk, first_passage, gait_sensitivity, gait_sensitivity_norm, terrain_step,
                       walk_terrain)
 from .markov import MarkovMFPT, MeshRound, markov_mfpt  # noqa: F401
 from .stairs import StaircaseGait, find_staircase_gait, staircase_gaits  # noqa: F401

@@ -39,6 +39,14 @@ Floor steps
     of it leaves the mesh if none is; with ``interpolation="nearest"``, when its
     nearest point is none).  ``ramps`` below means the terrain's cells, either kind.
 
+Ramps and floor steps
+    On a :class:`~hybridgait.analysis.terrain.DiscreteTerrain` a cell is a (ramp,
+    floor step) pair: the ramp ``gamma + d_i`` and, on it, the level
+    ``h_j cos(gamma + d_i)`` off its line.  The chain is the one above with those
+    cells (the section of a cell is the floor step's section in the ramp's frame),
+    and its metric adds the two linear stationary covariances, the disturbances
+    being independent.
+
 Meshes
     ``mesh=21`` (or one count per coordinate): a rectangular grid around the gait's
     ``z*``, ``span_factor`` linear standard deviations wide, multilinear weights on the
@@ -81,8 +89,8 @@ Results
 Accuracy
     The chain is exact for the discretized terrain up to the mesh interpolation;
     refine (more ``refine`` rounds, a finer ``mesh``) until the MFPT stops changing
-    (``MarkovMFPT.history``), and keep ``leave_share`` small.  It uses ``len(terrain.values)**2`` step maps per mesh
-    point.
+    (``MarkovMFPT.history``), and keep ``leave_share`` small.  It uses ``cells**2`` step
+    maps per mesh point (``cells = len(terrain.probabilities)``).
 """
 from __future__ import annotations
 
@@ -95,7 +103,7 @@ import numpy as np
 from ..hybrid.simulate import check_options, check_positive_number
 from ..hybrid.tolerances import resolve_tol
 from .step_map import step_map
-from .terrain import (DiscreteHeights, DiscreteSlopes, _check_count, _check_cycle_model,
+from .terrain import (DiscreteSlopes, DiscreteTerrain, _check_count, _check_cycle_model,
                       _check_discrete_terrain, _check_model, _length_unit, _OnGround, gait_sensitivity)
 
 __all__ = ["MarkovMFPT", "MeshRound", "markov_mfpt"]
@@ -139,14 +147,15 @@ class MarkovMFPT:
         solver did not converge).
     eigenvalue : float
         Largest eigenvalue of the transition matrix among the non-failed states.
-    terrain : DiscreteSlopes or DiscreteHeights
+    terrain : DiscreteSlopes, DiscreteHeights or DiscreteTerrain
     grid : tuple of ndarray
         Rectangular mesh: the values of each section coordinate (``section_names``).
         Empty for a reachable-set mesh.
     section_names : tuple of str
     expected_steps, fail_probability, leave_probability, quasi_stationary : ndarray
         Per chain state, shape ``(ramps, *mesh)`` on a rectangular mesh and
-        ``(ramps, len(points))`` on a reachable-set mesh: expected steps to failure
+        ``(ramps, len(points))`` on a reachable-set mesh (``ramps``: the terrain's
+        cells, ramp-major on a DiscreteTerrain, see its ``cells``): expected steps to failure
         (``inf`` from states that can reach a set of states that never fails); the
         probability that the next step fails; that it leaves the mesh; the
         quasi-stationary distribution (sums to 1; all zeros when some states never
@@ -238,16 +247,22 @@ class MarkovMFPT:
         fall, leave = float(np.sum(q * self.fail_probability)), float(np.sum(q * self.leave_probability))
         return leave / (fall + leave) if fall + leave > 0 else 0.0
 
-    def _terrain_unit(self):
-        return "rad" if isinstance(self.terrain, DiscreteSlopes) else _length_unit(self.model)
+    def _terrain_rows(self):
+        """The display rows of the terrain: its cells and spreads."""
+        t = self.terrain
+        parts = (t.slopes, t.heights) if isinstance(t, DiscreteTerrain) else (t,)
+        rows = [(p.kind, str(len(p.values)), "") for p in parts]
+        for p in parts:
+            unit = "rad" if isinstance(p, DiscreteSlopes) else _length_unit(self.model)
+            rows.append(("slope std" if isinstance(p, DiscreteSlopes) else "floor step std", p.std, unit))
+        return rows
 
     def _repr_html_(self):
         from .._display import html_table
 
         rows = [("MFPT from the gait", self.mfpt, "steps"),
                 ("metastable MFPT", self.metastable_mfpt, "steps"),
-                ("eigenvalue", self.eigenvalue, ""), (self.terrain.kind, str(len(self.terrain.values)), ""),
-                ("terrain std", self.terrain.std, self._terrain_unit()),
+                ("eigenvalue", self.eigenvalue, ""), *self._terrain_rows(),
                 ("mesh", self._mesh_text(" x "), ""), ("interpolation", self.interpolation, ""),
                 ("leave_share", self.leave_share, ""), ("solve_error", self.solve_error, "relative"),
                 *([("MFPT in the last rounds", ", ".join(f"{h.mfpt:.6g}" for h in self.history[-3:]),
@@ -266,21 +281,19 @@ class MarkovMFPT:
         if self.interpolation == "nearest":
             mesh += ", nearest"
         return (f"MarkovMFPT(mfpt={self.mfpt:.6g} steps, metastable_mfpt={self.metastable_mfpt:.6g} steps, "
-                f"{self.terrain.kind.replace(' ', '_')}={len(self.terrain.values)}, mesh={mesh} on "
+                f"{self.terrain._counts()}, mesh={mesh} on "
                 f"{self.section_names}, "
                 f"leave_share={self.leave_share:.3g}, solve_error={self.solve_error:.2g}, maps={self.maps})")
 
 
 def _cells(model, terrain):
     """Slope deviation (rad) and landing level (along the ramp's normal, model length
-    units) of every cell of ``terrain``: the ramps of a DiscreteSlopes, or the floor
-    steps of a DiscreteHeights on the nominal slope (height ``h`` lands ``h cos(gamma)``
-    off the ramp's line)."""
-    if isinstance(terrain, DiscreteHeights):
-        h = np.asarray(terrain.heights)
-        return np.zeros(h.size), h * math.cos(model.gamma)
-    dev = np.asarray(terrain.deviations)
-    return dev, np.zeros(dev.size)
+    units) of every cell of ``terrain``: the ramps of a DiscreteSlopes, the floor steps
+    of a DiscreteHeights on the nominal slope, or the (ramp, floor step) pairs of a
+    DiscreteTerrain; height ``h`` on ramp ``gamma + d`` lands ``h cos(gamma + d)`` off
+    the ramp's line."""
+    dev, h = (np.asarray(c, float) for c in terrain.cells)
+    return dev, h * np.cos(model.gamma + dev)
 
 
 def _section_at(model, dev, level):
@@ -316,8 +329,9 @@ def _steps(model, dev, level, X, tol, backend, workers):
 class _Chain:
     """The terrain and the sections of one chain, and the step maps of mesh points.
 
-    The chain's cells are the terrain's ramps (``dev``, ``level`` 0) or floor steps
-    (``dev`` 0, ``level`` the landing level along the normal): :func:`_cells`."""
+    The chain's cells are the terrain's ramps (``dev``, ``level`` 0), floor steps
+    (``dev`` 0, ``level`` the landing level along the normal) or both (ramp-major):
+    :func:`_cells`."""
 
     model: object
     dev: np.ndarray
@@ -605,14 +619,16 @@ def _refined_points(chain, points, images, whiten, m, v, bary, located, fraction
 
 
 def _stationary_cov(model, cycle, terrain, zs, tol):
-    """Linear stationary covariance of the section coordinates under the terrain (its
-    slopes or its floor steps)."""
+    """Linear stationary covariance of the section coordinates under the terrain: its
+    slopes, its floor steps, or the sum of both (independent) on a DiscreteTerrain."""
     nominal = model.hybrid.section
-    disturbance = "height" if isinstance(terrain, DiscreteHeights) else "slope"
-    gs = gait_sensitivity(model, cycle, tol=tol, disturbance=disturbance)
     x0 = np.asarray(cycle.state, float)
     Rz = np.array([nominal.reduce(x0 + e) - zs for e in np.eye(x0.size)]).T  # reduce is linear
-    return Rz @ gs.gramian() @ Rz.T * terrain.std ** 2
+    P = np.zeros((zs.size, zs.size))
+    for disturbance, std in terrain._components:
+        gs = gait_sensitivity(model, cycle, tol=tol, disturbance=disturbance)
+        P += Rz @ gs.gramian() @ Rz.T * std ** 2
+    return P
 
 
 def _whitener(P, zs):
@@ -636,10 +652,11 @@ def markov_mfpt(model, cycle, *, terrain, mesh="reachable", span=None, span_fact
     model : passive slope walker
     cycle : LimitCycle
         A converged period-one gait of ``model`` (the mesh is centred on it).
-    terrain : DiscreteSlopes or DiscreteHeights
-        The ramps and their probabilities (``DiscreteSlopes.gaussian(sigma, n)``), or
+    terrain : DiscreteSlopes, DiscreteHeights or DiscreteTerrain
+        The ramps and their probabilities (``DiscreteSlopes.gaussian(sigma, n)``),
         floor steps on the nominal slope (``DiscreteHeights.gaussian(sigma, n)``, model
-        length units; module docstring).
+        length units), or both at once (``DiscreteTerrain(slopes, heights)``: cells are
+        their pairs, ramp-major); module docstring.
     mesh : "reachable", int, or sequence of int
         ``"reachable"`` (default): the mesh that follows the reachable set (module
         docstring).  An integer or one per section coordinate (>= 2 each): a
@@ -723,56 +740,24 @@ def markov_mfpt(model, cycle, *, terrain, mesh="reachable", span=None, span_fact
             raise ValueError(f"mesh must be {mesh_kinds}, got {mesh!r}")
         if span is not None:
             raise ValueError("span sets a rectangular mesh's half-widths; mesh='reachable' takes radius")
-        max_points = 100_000 if max_points is None else max_points
-        if radius is None:
-            radius = 0.05 if d == 1 else 0.5
-        if not (isinstance(radius, (int, float, np.integer, np.floating)) and not isinstance(radius, bool)
-                and math.isfinite(radius) and radius > 0):
-            raise ValueError(f"radius must be a finite number > 0 (standard deviations), got {radius!r}")
-        refine = 10 if refine is None else refine
-        _check_count("refine", refine, low=0)
-        if not (isinstance(refine_fraction, (int, float, np.integer, np.floating))
-                and not isinstance(refine_fraction, bool) and 0 < refine_fraction <= 1):
-            raise ValueError(f"refine_fraction must be a number in (0, 1], got {refine_fraction!r}")
-        _check_count("max_points", max_points)
-        if not terrain.std > 0:
-            raise ValueError("mesh='reachable' needs ramps of different slopes or floor steps of "
-                             "different heights (its metric is the spread they cause); a single one "
-                             "is a deterministic walk (on one floor step, a staircase: "
-                             "find_staircase_gait), or use mesh=21 with span")
+        radius, refine, max_points = _check_reachable_options(d, radius, refine, refine_fraction,
+                                                              max_points, terrain)
         whiten = _whitener(_stationary_cov(model, cycle, terrain, zs, tol), zs)
         bar = progress_bar(total=None, desc="Markov chain: reachable points", unit="point",
                            enabled=progress)
-        points, images, complete = _explore(chain, zs[None], whiten, float(radius), int(max_points), bar)
+        points, images, complete = _explore(chain, zs[None], whiten, radius, max_points, bar)
         if len(points) < 4 * (d + 1):
             import warnings
-
             warnings.warn(f"the reachable-set mesh has only {len(points)} points: radius {radius:g} is "
                           "coarse for this terrain's spread (halve it until the MFPT stops changing)",
                           stacklevel=2)
-        make_locator = lambda pts, done: _Scattered(pts, whiten, float(radius), interpolation, done)  # noqa: E731
+        make_locator = lambda pts, done: _Scattered(pts, whiten, radius, interpolation, done)  # noqa: E731
     else:
         if radius is not None or max_points is not None or refine not in (None, 0):
             raise ValueError("radius, refine and max_points set the reachable-set mesh; a rectangular "
                              "mesh (mesh=int) takes span or span_factor")
-        refine = 0
-        try:
-            n = (mesh,) * d if isinstance(mesh, (int, np.integer)) else tuple(mesh)
-        except TypeError:
-            n = ()
-        if len(n) != d or not all(isinstance(k, (int, np.integer)) and not isinstance(k, bool)
-                                  and k >= 2 for k in n):
-            raise ValueError(f"mesh must be {mesh_kinds}, got {mesh!r}")
-        if span is None:
-            check_positive_number("span_factor", span_factor,
-                                  "standard deviations of the stationary spread")
-        if span is None:
-            sd = np.sqrt(np.maximum(np.diag(_stationary_cov(model, cycle, terrain, zs, tol)), 0.0))
-            span = np.maximum(span_factor * sd, 1e-6 * np.maximum(1.0, np.abs(zs)))
-        span = np.asarray(span, float).ravel()
-        if span.size != d or not np.all(np.isfinite(span) & (span > 0)):
-            raise ValueError(f"span must be {d} finite numbers > 0 (half-widths in {names}), got {span}")
-        grid = tuple(np.linspace(zs[k] - span[k], zs[k] + span[k], n[k]) for k in range(d))
+        refine, radius, whiten = 0, math.nan, None
+        grid = _rectangular_grid(model, cycle, terrain, zs, tol, mesh, mesh_kinds, span, span_factor, names)
         make_locator = lambda pts, done: _Grid(grid, interpolation)  # noqa: E731
         points, complete = _Grid(grid).points, True
         bar = progress_bar(total=1, desc="Markov chain: mesh", unit="mesh", enabled=progress)
@@ -794,21 +779,19 @@ def markov_mfpt(model, cycle, *, terrain, mesh="reachable", span=None, span_fact
             # An eigenvalue within rounding of 1 is a state set that (numerically) never
             # fails; NaN when ARPACK did not converge on it.
             meta = math.nan if math.isnan(lam) else 1.0 / (1.0 - lam) if lam < 1.0 - 1e-12 else math.inf
-            history.append(MeshRound(len(points), chain.maps, first, meta,
-                                     float(radius) * 2.0 ** (-level / d) if reachable else math.nan))
+            history.append(MeshRound(len(points), chain.maps, first, meta, radius * 2.0 ** (-level / d)))
             done = (points, complete, m, lam, q, bound, fail, leave, first, meta, chain.maps,
                     chain.failed_maps, tuple(history))
             if len(history) > refine or not (complete and math.isfinite(first)) or len(points) >= max_points:
                 break
-            bary = locator if interpolation == "barycentric" else _Scattered(points, whiten, float(radius),
+            bary = locator if interpolation == "barycentric" else _Scattered(points, whiten, radius,
                                                                              "barycentric", complete)
             new, level = _refined_points(chain, points, images, whiten, m, _visits(T, e0, np.isfinite(m)),
                                          bary, located if bary is locator else _locate(bary, images),
-                                         refine_fraction, float(radius), level, max_points - len(points))
+                                         refine_fraction, radius, level, max_points - len(points))
             if not len(new):
                 break
-            points, images, complete = _explore(chain, new, whiten, float(radius), int(max_points), bar,
-                                                points, images)
+            points, images, complete = _explore(chain, new, whiten, radius, max_points, bar, points, images)
         interrupted = False
     except KeyboardInterrupt:
         if done is None:  # not even the base mesh solved: nothing to return
@@ -817,12 +800,56 @@ def markov_mfpt(model, cycle, *, terrain, mesh="reachable", span=None, span_fact
     finally:
         bar.close()
     points, complete, m, lam, q, bound, fail, leave, first, meta, maps, failed_maps, rounds = done
-    shape = (R,) + ((len(points),) if reachable else tuple(n))
+    shape = (R,) + ((len(points),) if reachable else tuple(g.size for g in grid))
     return MarkovMFPT(float(first), float(meta), lam, terrain, () if reachable else grid, names,
                       m.reshape(shape), fail.reshape(shape), leave.reshape(shape), q.reshape(shape),
                       maps, failed_maps, model, points, "reachable" if reachable else "grid",
-                      float(radius) if reachable else math.nan, complete, interpolation, bound,
-                      rounds, interrupted)
+                      radius, complete, interpolation, bound, rounds, interrupted)
+
+
+def _check_reachable_options(d, radius, refine, refine_fraction, max_points, terrain):
+    """The reachable-set mesh's ``(radius, refine, max_points)`` with their defaults, on
+    a section of ``d`` coordinates; refused early when out of range."""
+    max_points = 100_000 if max_points is None else max_points
+    if radius is None:
+        radius = 0.05 if d == 1 else 0.5
+    if not (isinstance(radius, (int, float, np.integer, np.floating)) and not isinstance(radius, bool)
+            and math.isfinite(radius) and radius > 0):
+        raise ValueError(f"radius must be a finite number > 0 (standard deviations), got {radius!r}")
+    refine = 10 if refine is None else refine
+    _check_count("refine", refine, low=0)
+    if not (isinstance(refine_fraction, (int, float, np.integer, np.floating))
+            and not isinstance(refine_fraction, bool) and 0 < refine_fraction <= 1):
+        raise ValueError(f"refine_fraction must be a number in (0, 1], got {refine_fraction!r}")
+    _check_count("max_points", max_points)
+    if not any(std > 0 for _, std in terrain._components):
+        raise ValueError("mesh='reachable' needs ramps of different slopes or floor steps of "
+                         "different heights (its metric is the spread they cause); a single one "
+                         "is a deterministic walk (on one floor step, a staircase: "
+                         "find_staircase_gait), or use mesh=21 with span")
+    return float(radius), int(refine), int(max_points)
+
+
+def _rectangular_grid(model, cycle, terrain, zs, tol, mesh, mesh_kinds, span, span_factor, names):
+    """The axes of a rectangular mesh of ``mesh`` points per coordinate about the
+    cycle's section point ``zs``, half-widths ``span`` (default: ``span_factor``
+    linear stationary standard deviations)."""
+    d = zs.size
+    try:
+        n = (mesh,) * d if isinstance(mesh, (int, np.integer)) else tuple(mesh)
+    except TypeError:
+        n = ()
+    if len(n) != d or not all(isinstance(k, (int, np.integer)) and not isinstance(k, bool)
+                              and k >= 2 for k in n):
+        raise ValueError(f"mesh must be {mesh_kinds}, got {mesh!r}")
+    if span is None:
+        check_positive_number("span_factor", span_factor, "standard deviations of the stationary spread")
+        sd = np.sqrt(np.maximum(np.diag(_stationary_cov(model, cycle, terrain, zs, tol)), 0.0))
+        span = np.maximum(span_factor * sd, 1e-6 * np.maximum(1.0, np.abs(zs)))
+    span = np.asarray(span, float).ravel()
+    if span.size != d or not np.all(np.isfinite(span) & (span > 0)):
+        raise ValueError(f"span must be {d} finite numbers > 0 (half-widths in {names}), got {span}")
+    return tuple(np.linspace(zs[k] - span[k], zs[k] + span[k], n[k]) for k in range(d))
 
 
 def _absent(images):

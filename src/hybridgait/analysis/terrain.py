@@ -68,7 +68,7 @@ from .step_map import StepResult, step_map
 
 __all__ = ["TerrainWalk", "walk_terrain", "terrain_step", "GaitSensitivity", "gait_sensitivity",
            "gait_sensitivity_norm", "FirstPassage", "first_passage", "DiscreteSlopes", "DiscreteHeights",
-           "INDICATORS", "DISTURBANCES"]
+           "DiscreteTerrain", "INDICATORS", "DISTURBANCES"]
 
 #: Gait indicators available besides the state components (model units).
 INDICATORS = ("step_time", "step_length")
@@ -92,15 +92,18 @@ def _check_floor_steps(model):
 
 
 def _check_discrete_terrain(model, terrain):
-    """A DiscreteSlopes whose every ramp is walkable, or a DiscreteHeights for a walker
-    that lands on floor steps (:func:`first_passage`, :func:`~hybridgait.analysis.markov_mfpt`)."""
-    if isinstance(terrain, DiscreteHeights):
+    """A DiscreteSlopes whose every ramp is walkable, a DiscreteHeights for a walker that
+    lands on floor steps, or a DiscreteTerrain of both (:func:`first_passage`,
+    :func:`~hybridgait.analysis.markov_mfpt`)."""
+    if not isinstance(terrain, (DiscreteSlopes, DiscreteHeights, DiscreteTerrain)):
+        raise ValueError("terrain must be a DiscreteSlopes, a DiscreteHeights or a DiscreteTerrain, "
+                         f"got {type(terrain).__name__}")
+    if not isinstance(terrain, DiscreteSlopes):
         _check_floor_steps(model)
-    elif not isinstance(terrain, DiscreteSlopes):
-        raise ValueError(f"terrain must be a DiscreteSlopes or a DiscreteHeights, got {type(terrain).__name__}")
-    elif not abs(model.gamma) + max(map(abs, terrain.deviations)) < math.pi / 2:
+    slopes = terrain.slopes if isinstance(terrain, DiscreteTerrain) else terrain
+    if isinstance(slopes, DiscreteSlopes) and not abs(model.gamma) + max(map(abs, slopes.deviations)) < math.pi / 2:
         raise ValueError("terrain: every ramp must have a slope in (-pi/2, pi/2) rad, got "
-                         f"gamma = {model.gamma!r} with deviations up to {max(map(abs, terrain.deviations))!r}")
+                         f"gamma = {model.gamma!r} with deviations up to {max(map(abs, slopes.deviations))!r}")
 
 
 def _length_unit(model):
@@ -579,7 +582,8 @@ class FirstPassage:
     reproducible from ``(seed, i)`` alone, on either backend; with floor steps, on
     heights ``height_sigma * z'`` from the stream ``default_rng([seed, i, 1])`` (a
     DiscreteHeights ``terrain``: drawn with its ``sample`` from that stream, on the
-    nominal slope).
+    nominal slope; a DiscreteTerrain: its ramps from the first stream and its floor
+    steps from the second, as its two parts alone would draw them).
 
     Attributes
     ----------
@@ -593,15 +597,18 @@ class FirstPassage:
     reasons : ndarray of str (N,)
         The message of the step that ended the walk (empty for survivors).
     sigma : float
-        Slope standard deviation (of ``terrain`` when it is a DiscreteSlopes; 0 on the
-        nominal slope of a DiscreteHeights), rad.
+        Slope standard deviation (of ``terrain`` when it is a DiscreteSlopes, of its
+        ``slopes`` for a DiscreteTerrain; 0 on the nominal slope of a DiscreteHeights),
+        rad.
     height_sigma : float
         Floor-step standard deviation, model length units (of ``terrain`` when it is a
-        DiscreteHeights; 0: ramps only, or a DiscreteHeights of one height).
+        DiscreteHeights, of its ``heights`` for a DiscreteTerrain; 0: ramps only, or a
+        DiscreteHeights of one height).
     gamma : float
         The walker's nominal slope ``model.gamma``, rad: the ramps are ``gamma`` plus
         the drawn deviations (whose mean is 0 for Gaussian slopes, ``terrain.mean``
-        for a DiscreteSlopes; none with a DiscreteHeights).
+        for a DiscreteSlopes, ``terrain.slopes.mean`` for a DiscreteTerrain; none with
+        a DiscreteHeights).
     max_steps, seed : int
     interrupted : bool
         The run was stopped (``KeyboardInterrupt``) and these are partial results:
@@ -618,8 +625,8 @@ class FirstPassage:
     interrupted: bool = False
     #: The walker (for provenance and saving); None for hand-built results.
     model: object = field(default=None, repr=False, compare=False)
-    #: The DiscreteSlopes (or DiscreteHeights) walked on; None for Gaussian slopes of
-    #: ``sigma`` and Gaussian floor steps of ``height_sigma``.
+    #: The DiscreteSlopes, DiscreteHeights or DiscreteTerrain walked on; None for
+    #: Gaussian slopes of ``sigma`` and Gaussian floor steps of ``height_sigma``.
     terrain: object = None
     #: Standard deviation of the floor steps, model length units (0: ramps only, or
     #: one floor step of a DiscreteHeights).
@@ -641,12 +648,15 @@ class FirstPassage:
                 f"gamma={self.gamma:.6g} rad, max_steps={self.max_steps}, seed={self.seed}{part})")
 
     def _ground(self):
-        if isinstance(self.terrain, DiscreteSlopes):
-            text = f"terrain={len(self.terrain.deviations)} ramps (std {self.sigma:.6g} rad)"
+        t = self.terrain
+        slopes = t.slopes if isinstance(t, DiscreteTerrain) else t
+        if isinstance(slopes, DiscreteSlopes):
+            text = f"terrain={len(slopes.deviations)} ramps (std {self.sigma:.6g} rad)"
         else:
             text = f"sigma={self.sigma:.6g} rad"
-        if isinstance(self.terrain, DiscreteHeights):
-            text += f", terrain={len(self.terrain.heights)} floor steps"
+        heights = t.heights if isinstance(t, DiscreteTerrain) else t
+        if isinstance(heights, DiscreteHeights):
+            text += f", {'' if isinstance(t, DiscreteTerrain) else 'terrain='}{len(heights.heights)} floor steps"
         if self.height_sigma:
             text += f", floor steps std {self.height_sigma:.6g} {_length_unit(self.model)}"
         return text
@@ -787,6 +797,21 @@ class _Discrete:
         k = np.searchsorted(cum, rng.random(size), side="right")
         return self.values[np.minimum(k, len(cum) - 1)]
 
+    @property
+    def cells(self) -> tuple:
+        """``(deviations, heights)`` of every cell (rad, model length units): one
+        array each, zeros for the quantity this terrain does not vary."""
+        v = self.values
+        return (v, np.zeros(v.size)) if self._field == "deviations" else (np.zeros(v.size), v)
+
+    @property
+    def _components(self) -> tuple:
+        """``((disturbance, std), ...)`` of :func:`gait_sensitivity`: what this terrain varies."""
+        return (("slope" if self._field == "deviations" else "height", self.std),)
+
+    def _counts(self) -> str:
+        return f"{self._what.replace(' ', '_')}={len(self.values)}"
+
 
 @dataclass(frozen=True, repr=False)
 class DiscreteSlopes(_Discrete):
@@ -823,6 +848,61 @@ class DiscreteHeights(_Discrete):
     probabilities: tuple
 
 
+@dataclass(frozen=True, repr=False)
+class DiscreteTerrain:
+    """Ramps and floor steps at once: each footfall draws its ramp from ``slopes`` and,
+    independently, its floor step on that ramp from ``heights`` (both independent per
+    step), so a cell is a (ramp, floor step) pair of probability
+    ``slopes.probabilities[i] * heights.probabilities[j]``.
+
+    The cells are ordered ramp-major: cell ``i * len(heights.heights) + j`` is ramp
+    ``i`` with floor step ``j`` (:attr:`cells`, :attr:`probabilities`), so a
+    :class:`~hybridgait.analysis.MarkovMFPT`'s per-cell arrays reshape to
+    ``(ramps, floor steps, ...)``.  A floor step of height ``h`` on ramp ``gamma_k``
+    lands ``h cos(gamma_k)`` off the ramp's line, as in :func:`terrain_step`.
+    :func:`first_passage` draws the ramps from each walk's first stream and the floor
+    steps from its second, so its walks have the ramps of ``slopes`` alone and the
+    floor steps of ``heights`` alone.
+    """
+
+    slopes: DiscreteSlopes
+    heights: DiscreteHeights
+
+    def __post_init__(self):
+        if not isinstance(self.slopes, DiscreteSlopes):
+            raise ValueError(f"slopes must be a DiscreteSlopes, got {type(self.slopes).__name__}")
+        if not isinstance(self.heights, DiscreteHeights):
+            raise ValueError(f"heights must be a DiscreteHeights, got {type(self.heights).__name__}")
+
+    kind = "ramps and floor steps"
+
+    @property
+    def probabilities(self) -> tuple:
+        """Probability of every cell, ramp-major."""
+        return tuple(map(float, np.outer(self.slopes.probabilities, self.heights.probabilities).ravel()))
+
+    @property
+    def cells(self) -> tuple:
+        """``(deviations, heights)`` of every cell (rad, model length units), ramp-major."""
+        d, h = np.meshgrid(self.slopes.values, self.heights.values, indexing="ij")
+        return d.ravel(), h.ravel()
+
+    @property
+    def _components(self) -> tuple:
+        return (("slope", self.slopes.std), ("height", self.heights.std))
+
+    def _counts(self) -> str:
+        return f"ramps={len(self.slopes.values)}, floor_steps={len(self.heights.values)}"
+
+    def __repr__(self):
+        return f"DiscreteTerrain(slopes={self.slopes!r}, heights={self.heights!r})"
+
+
+def _gaussian(sigma):
+    """``draw(rng, n)``: ``n`` normal draws of standard deviation ``sigma``."""
+    return lambda rng, n: sigma * rng.standard_normal(n)
+
+
 def _check_count(name, v, low=1):
     if not (isinstance(v, (int, np.integer)) and not isinstance(v, bool) and v >= low):
         raise ValueError(f"{name} must be an integer >= {low}, got {v!r}")
@@ -842,10 +922,12 @@ def first_passage(model, start, *, sigma=None, terrain=None, height_sigma=0.0, w
     sigma : float
         Standard deviation of each step's ramp slope, rad (Gaussian terrain);
         ``|gamma| + 8 sigma`` must stay below ``pi/2`` so that no drawn ramp is vertical.
-    terrain : DiscreteSlopes or DiscreteHeights
+    terrain : DiscreteSlopes, DiscreteHeights or DiscreteTerrain
         Instead of ``sigma``: slopes drawn from a discrete distribution (one uniform
         number per step and walker); or, a :class:`DiscreteHeights`, floor steps drawn
-        from one on the nominal slope (from the floor-step stream below), the terrain
+        from one on the nominal slope (from the floor-step stream below); or, a
+        :class:`DiscreteTerrain`, both: its ramps as a DiscreteSlopes and its floor
+        steps as a DiscreteHeights, each from its own stream.  These are the terrains
         :func:`~hybridgait.analysis.markov_mfpt` discretizes.
     height_sigma : float
         Standard deviation of each step's floor step (:func:`terrain_step`'s
@@ -874,25 +956,29 @@ def first_passage(model, start, *, sigma=None, terrain=None, height_sigma=0.0, w
         _check_discrete_terrain(model, terrain)
     if height_sigma:
         _check_floor_steps(model)
-    draw_height = None
-    if height_sigma:
-        def draw_height(rng, n):
-            return height_sigma * rng.standard_normal(n)
-    if isinstance(terrain, DiscreteHeights):  # discrete floor steps on the nominal slope
+    draw_height = _gaussian(height_sigma) if height_sigma else None
+    if isinstance(terrain, (DiscreteHeights, DiscreteTerrain)):  # discrete floor steps
+        what = type(terrain).__name__
         if height_sigma:
-            raise ValueError("give the floor steps once: terrain=DiscreteHeights(...) or height_sigma, "
-                             "not both")
+            raise ValueError(f"give the floor steps once: terrain={what}(...) or height_sigma, not both")
         if sigma is not None and (isinstance(sigma, bool) or sigma != 0):
-            raise ValueError("terrain=DiscreteHeights(...) walks on the nominal slope: sigma must be "
-                             f"None or 0 (Gaussian slopes cannot be added to it), got {sigma!r}")
-        draw_height, height_sigma, sigma = terrain.sample, terrain.std, 0.0
-        draw = lambda rng, n: np.zeros(n)  # noqa: E731
+            ramps = ("walks on the nominal slope" if isinstance(terrain, DiscreteHeights)
+                     else "draws its ramps from its own slopes")
+            raise ValueError(f"terrain={what}(...) {ramps}: sigma must be None or 0 (Gaussian slopes "
+                             f"cannot be added to it), got {sigma!r}")
+        if isinstance(terrain, DiscreteTerrain):
+            draw, sigma = terrain.slopes.sample, terrain.slopes.std
+            draw_height, height_sigma = terrain.heights.sample, terrain.heights.std
+        else:
+            draw_height, height_sigma, sigma = terrain.sample, terrain.std, 0.0
+            draw = lambda rng, n: np.zeros(n)  # noqa: E731
     else:
         if sigma is None and terrain is None and height_sigma:
             sigma = 0.0  # floor steps on the nominal slope
         if (sigma is None) == (terrain is None):
-            raise ValueError("give exactly one of sigma (Gaussian slopes) and terrain (DiscreteSlopes), "
-                             "or floor steps alone (height_sigma > 0 or terrain=DiscreteHeights(...))")
+            raise ValueError("give exactly one of sigma (Gaussian slopes) and terrain (DiscreteSlopes, "
+                             "or DiscreteTerrain with floor steps), or floor steps alone (height_sigma "
+                             "> 0 or terrain=DiscreteHeights(...))")
     if isinstance(terrain, DiscreteSlopes):
         draw = terrain.sample
         sigma = terrain.std
@@ -905,8 +991,7 @@ def first_passage(model, start, *, sigma=None, terrain=None, height_sigma=0.0, w
                              f"{(math.pi / 2 - abs(model.gamma)) / 8:.6g} rad (no drawn ramp near "
                              f"vertical), got {sigma!r}")
 
-        def draw(rng, n):
-            return sigma * rng.standard_normal(n)
+        draw = _gaussian(sigma)
     _check_count("walkers", walkers)
     _check_count("max_steps", max_steps)
     _check_count("seed", seed, 0)
