@@ -301,16 +301,17 @@ def _section_at(model, dev, level):
     return model.with_params(gamma=model.gamma + dev).hybrid_on_ground(level).section
 
 
-def _steps(model, dev, level, X, tol, backend, workers):
+def _steps(model, dev, level, X, tol, backend, workers, executor=None):
     """Post-impact states (ramp frame; NaN rows for steps that did not complete) of one
     step at slope ``gamma + dev`` landing on ``level`` (along the ramp's normal) from
-    each row of ``X`` (ramp frame), and the number of integration failures among them."""
+    each row of ``X`` (ramp frame), and the number of integration failures among them
+    (fast backend: on ``executor``'s threads, or a pool of ``workers`` of its own)."""
     m = model.with_params(gamma=model.gamma + dev)
     if backend == "fast":
         from ..fast import step_map_batch
 
         r = step_map_batch(m, X, params={"ground": level} if level else None, tol=tol, workers=workers,
-                           chunk=max(8, -(-len(X) // workers)))
+                           chunk=max(8, -(-len(X) // workers)), executor=executor)
         out = r.states[:, 0].copy()
         out[~r.success] = np.nan
         return out, int(np.sum(r.status == "failed"))
@@ -343,10 +344,36 @@ class _Chain:
     workers: int
     maps: int = 0
     failed_maps: int = 0
+    #: The fast backend's thread pool, shared by every batch of the chain (a pool per
+    #: batch cost a sixth of a small chain's time); :meth:`close` shuts it down.
+    executor: object = None
+
+    def __post_init__(self):
+        self._slope_index = [self.model.state_names.index(n) for n in self.model.slope_angles]
+        if self.backend == "fast" and self.workers > 1:
+            from concurrent.futures import ThreadPoolExecutor
+
+            self.executor = ThreadPoolExecutor(max_workers=self.workers)
+
+    def close(self):
+        if self.executor is not None:
+            self.executor.shutdown(wait=True)
+            self.executor = None
 
     @property
     def ramps(self) -> int:
         return self.dev.size
+
+    def _on_ramp(self, lifted, states, i):
+        """The lifted states of every (last cell ``j``, point) described on cell ``i``'s
+        ramp, rows ``j * P + p``: :meth:`Walker.on_ramp` on all rows at once (the slope
+        angles gain ``d_i - d_j``; rows that are no state are left as they are)."""
+        R, P, n = lifted.shape
+        starts = lifted.reshape(R * P, n).copy()
+        shift = np.repeat(self.dev[i] - self.dev, P)
+        rows = states.ravel() & (shift != 0)
+        starts[np.ix_(rows, self._slope_index)] += shift[rows, None]
+        return starts
 
     def images(self, Z):
         """``z'`` of every (next cell ``i``, last cell ``j``, point ``p``) from the mesh
@@ -360,13 +387,11 @@ class _Chain:
         states = np.all(np.isfinite(lifted), axis=2)  # (R, P): which (cell, point) pairs exist
         exists = states.ravel()
         for i in range(R):
-            starts = np.concatenate([np.array([self.model.on_ramp(x, self.dev[i] - self.dev[j]) if ok
-                                               else x for x, ok in zip(lifted[j], states[j])])
-                                     for j in range(R)])
+            starts = self._on_ramp(lifted, states, i)
             post, nf = np.full(starts.shape, np.nan), 0
             if exists.any():
                 post[exists], nf = _steps(self.model, self.dev[i], self.level[i], starts[exists], self.tol,
-                                          self.backend, self.workers)
+                                          self.backend, self.workers, self.executor)
             self.maps += int(exists.sum())
             self.failed_maps += nf
             ok = np.all(np.isfinite(post), axis=1)
@@ -799,6 +824,7 @@ def markov_mfpt(model, cycle, *, terrain, mesh="reachable", span=None, span_fact
         interrupted = True
     finally:
         bar.close()
+        chain.close()
     points, complete, m, lam, q, bound, fail, leave, first, meta, maps, failed_maps, rounds = done
     shape = (R,) + ((len(points),) if reachable else tuple(g.size for g in grid))
     return MarkovMFPT(float(first), float(meta), lam, terrain, () if reachable else grid, names,
@@ -1007,7 +1033,7 @@ def _gait_images(chain, cycle):
     for i in range(chain.ramps):
         start = chain.model.on_ramp(cycle.state, chain.dev[i])
         (post,), nf = _steps(chain.model, chain.dev[i], chain.level[i], np.array([start]), chain.tol,
-                             chain.backend, chain.workers)
+                             chain.backend, chain.workers, chain.executor)
         chain.maps += 1
         chain.failed_maps += nf
         out.append(chain.sections[i].reduce(post) if np.all(np.isfinite(post))
