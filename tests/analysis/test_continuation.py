@@ -99,12 +99,15 @@ def test_find_limit_cycle_any_period(simplest, simplest_cycle):
     # A period-1 cycle is also a period-3 cycle with cubed multipliers.
     assert np.allclose(np.sort_complex(c3.multipliers), np.sort_complex(simplest_cycle.multipliers ** 3), atol=1e-8)
     # ... and the result says so; a true period-2 gait does not.
-    assert "repeats after 1 step" in c3.message
+    assert "repeats after 1 step" in c3.message and c3.least_period == 1 and c3.period == 3
     w = hg.SimplestWalker(gamma=0.0165)
     p1 = hg.find_limit_cycle(w)
     x2 = hg.simulate(w, p1.state + np.array([1e-3, -1e-3, 0, 0]), steps=400, record=False).impacts[-1].state_plus
     c2 = hg.find_limit_cycle(w, x2, period=2)
-    assert c2.success and "repeats" not in c2.message
+    assert c2.success and "repeats" not in c2.message and c2.least_period == 2
+    # A period-1 gait found by a period-3 search does not start a period-3 branch.
+    with pytest.raises(ValueError, match="start is a period-1 gait found by a period-3 search"):
+        continue_cycles(simplest, "gamma", start=c3, stop=0.0095)
 
 
 def test_bad_input_raises(simplest, simplest_cycle):

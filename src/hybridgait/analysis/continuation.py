@@ -548,6 +548,16 @@ def continue_cycles(model, param, *, start, stop, method="pseudo-arclength", ste
                         break
                     continue
                 J_new = c.jacobian
+            if c.least_period != prob.period:
+                # The period-k gait has merged with a gait of a divisor period (a period
+                # doubling, from the doubled side): that gait is not on this branch.
+                ds *= 0.5
+                if ds < min_step:
+                    status = "step_too_small"
+                    message = (f"the period-{prob.period} gait merges with a period-{c.least_period} gait "
+                               f"near {param} = {u[-1]:.8g} (a period doubling): the branch ends there")
+                    break
+                continue
             us.append(u_new)
             Js.append(J_new)
             cycles.append(c)
@@ -588,6 +598,10 @@ def _check_start(model, start):
     if start.model is not None and start.model != model:
         raise ValueError(f"start is a cycle of {start.model!r}, not of the model continued, {model!r}; "
                          "find the start cycle of this model first")
+    if start.least_period not in (0, start.period):
+        raise ValueError(f"start is a period-{start.least_period} gait found by a period-{start.period} "
+                         f"search: continue it with period {start.least_period} (find_limit_cycle(..., "
+                         f"period={start.least_period}))")
 
 
 def _check_stop(param, p0, stop):
@@ -638,7 +652,7 @@ def _advance(prob, method, us, t, ds, direction, stop):
         z_pred = u[:-1] if len(us) < 2 else u[:-1] + (us[-1][:-1] - us[-2][:-1]) * (
             (p_new - u[-1]) / (us[-1][-1] - us[-2][-1]))
         c = prob.solve(p_new, prob.section_at(p_new).lift(z_pred))
-        if not (c.success and c.period == prob.period):
+        if not (c.success and c.least_period == prob.period):  # also a collapse to a divisor period
             return None, 99, None
         return (np.r_[prob.section_at(p_new).reduce(c.state), p_new], c.jacobian, c), c.iterations, None
     r = prob.correct(u + ds * t, t)

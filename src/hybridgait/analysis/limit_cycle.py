@@ -51,6 +51,10 @@ class LimitCycle:
         Max-norm of ``P^k(z) - z`` at ``state``.
     steps : tuple of StepResult
         The ``period`` steps of the cycle.
+    least_period : int
+        The smallest number of steps after which the gait repeats (a divisor of
+        ``period``: a period-2 search can land on a period-1 gait, also a fixed point
+        of ``P^2``); 0 where not determined (a failed search, a hand-built cycle).
     """
 
     state: np.ndarray
@@ -69,6 +73,7 @@ class LimitCycle:
     state_names: tuple = ()
     #: The walker this is a gait of (units, plots, saving); None for hand-built cycles.
     model: object = field(default=None, repr=False, compare=False)
+    least_period: int = 0
 
     @property
     def spectral_radius(self) -> float:
@@ -320,13 +325,15 @@ def find_limit_cycle(model, guess=None, *, period=1, tol=None, method="DOP853", 
     step_time = float(np.mean([s.step_time for s in steps]))
     step_length = float(np.mean([s.step_length for s in steps]))
     msg = f"converged in {it} Newton iteration(s), residual {float(np.max(np.abs(F))):.2e}"
+    least = period
     for k in range(1, period):
         # A period-n search can land on a gait of a divisor period (a period-1 gait is
         # also a fixed point of P^2): say so, rather than label it period n silently.
         if period % k == 0 and np.max(np.abs(sec.reduce(steps[k - 1].state) - z)) < 100 * tol.newton:
             msg += (f"; the gait repeats after {k} step(s): a period-{k} gait (search for "
                     f"period {k}, or start nearer a period-{period} gait)")
+            least = k
             break
     return LimitCycle(sec.lift(z), step_time, step_length, step_length / step_time, Jac, mult,
                       bool(np.all(np.abs(mult) < 1.0)), True, msg, it, period,
-                      float(np.max(np.abs(F))), steps, names, model)
+                      float(np.max(np.abs(F))), steps, names, model, least)
