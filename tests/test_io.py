@@ -279,3 +279,30 @@ def test_a_walker_of_an_imported_user_module_round_trips(tmp_path):
     path = hg.save(w, tmp_path / "w.json")
     back = hg.load(path)
     assert type(back) is LongLegCompass and back == w
+
+
+@pytest.mark.parametrize("suffix", [".json", ".npz"])
+def test_a_text_column_with_missing_values_loads_them_as_missing(tmp_path, suffix):
+    """A DataFrame's text column holding None (or NaN) used to load the text "nan"."""
+    pd = pytest.importorskip("pandas")
+    df = pd.DataFrame({"a": [1.0, 2.0, 3.0], "label": ["x", None, "z"], "name": ["u", "v", "w"]})
+    hg.save(df, tmp_path / f"t{suffix}")
+    back = hg.load(tmp_path / f"t{suffix}")
+    assert back["label"].isna().tolist() == [False, True, False]
+    assert back["label"][0] == "x" and back["label"][2] == "z"
+    assert back["name"].tolist() == ["u", "v", "w"] and back["a"].tolist() == [1.0, 2.0, 3.0]
+
+
+def test_a_field_this_version_derives_is_dropped_on_load(tmp_path):
+    """PDLaw.smoothing is no argument any more (fixed at 0): a file that stores it loads."""
+    import json
+
+    from hybridgait.control import PDLaw
+
+    path = tmp_path / "law.json"
+    hg.save({"law": PDLaw(kp=30.0, kd=12.0)}, path)
+    doc = json.loads(path.read_text())
+    doc["data"]["__dict__"]["law"]["fields"]["smoothing"] = 0.0  # as the earlier version wrote it
+    path.write_text(json.dumps(doc))
+    back = hg.load(path)["law"]
+    assert back == PDLaw(kp=30.0, kd=12.0) and back.smoothing == 0.0

@@ -75,6 +75,17 @@ class _Encoder:
         self.tag = tag
         self.arrays = {}
 
+    def _column(self, series, path):
+        """A DataFrame column: an array, or for text with missing values (None or NaN
+        in an object column) a list with null for each missing one, so that they load
+        as missing rather than as the text "nan"; other objects are stored as text."""
+        values = series.to_numpy()
+        if values.dtype == object:
+            if all(isinstance(v, str) or _missing(v) for v in values) and any(map(_missing, values)):
+                return self([None if _missing(v) else v for v in values], path)
+            values = np.array([str(v) for v in values], dtype=str)
+        return self.array(values, path)
+
     def array(self, a, path):
         a = np.asarray(a)
         if a.dtype == object:
@@ -125,7 +136,7 @@ class _Encoder:
             return {"__type__": f"{cls.__module__}:{cls.__qualname__}", "fields": fields}
         if type(obj).__name__ == "DataFrame" and hasattr(obj, "columns"):
             cols = [str(c) for c in obj.columns]
-            data = {str(c): self.array(_column(obj[c]), f"{path}[{c!r}]") for c in obj.columns}
+            data = {str(c): self._column(obj[c], f"{path}[{c!r}]") for c in obj.columns}
             return {"__dataframe__": {"columns": cols, "data": data,
                                       "attrs": self(dict(obj.attrs), f"{path}.attrs")}}
         raise TypeError(f"cannot save {path}: objects of type {type(obj).__name__} are not supported "
@@ -133,11 +144,8 @@ class _Encoder:
                         "dicts and pandas DataFrames are)")
 
 
-def _column(series):
-    values = series.to_numpy()
-    if values.dtype == object:
-        values = np.array([str(v) for v in values], dtype=str)
-    return values
+def _missing(v) -> bool:
+    return v is None or (isinstance(v, float) and v != v)
 
 
 class _Decoder:
@@ -210,6 +218,9 @@ class _Decoder:
                 raise ValueError(f"the file stores {spec}, not a hybridgait type or a walker "
                                  "model (a subclass of hybridgait.models.base.Walker)")
         known = {f.name for f in dataclasses.fields(obj) if f.init}
+        derived = {f.name for f in dataclasses.fields(obj) if not f.init}
+        # A field this version derives (no argument; PDLaw.smoothing) is dropped, not refused.
+        fields = {k: v for k, v in fields.items() if k not in derived}
         unknown = sorted(set(fields) - known)
         if unknown:
             raise ValueError(f"the file stores fields {unknown} that {obj.__name__} of this "

@@ -138,7 +138,7 @@ def test_compass_chain_on_ramps_and_floor_steps_recomputes_its_images():
     # is the direct steps'.
     from scipy.spatial import cKDTree
 
-    from hybridgait.analysis.markov import _section_at, _stationary_cov, _whitener
+    from hybridgait.analysis.markov import _cells, _section_at, _stationary_cov, _whitener
 
     m = hg.CompassGait()
     cycle = hg.find_limit_cycle(m)
@@ -151,7 +151,9 @@ def test_compass_chain_on_ramps_and_floor_steps_recomputes_its_images():
     tree = cKDTree(white(r.points))
     d, h = terrain.cells
     prob = np.asarray(terrain.probabilities)
-    secs = [_section_at(m, d[c], h[c] * math.cos(m.gamma + d[c])) for c in range(9)]
+    dev, level = _cells(m, terrain)  # the chain's own cells: checked against terrain_step below
+    np.testing.assert_array_equal(dev, d)
+    secs = [_section_at(m, dev[c], level[c]) for c in range(9)]
     rng = np.random.default_rng(5)
     checked = 0
     for p in rng.choice(len(r.points), size=8, replace=False):
@@ -164,7 +166,11 @@ def test_compass_chain_on_ramps_and_floor_steps_recomputes_its_images():
                 if not step.success:
                     fails += prob[i]
                     continue
-                z = secs[i].reduce(m.on_ramp(step.state, d[i]))
+                x = m.on_ramp(step.state, d[i])  # on cell i's ramp
+                z = secs[i].reduce(x)
+                # terrain_step's footfall (its own level, from the height) is on the
+                # chain's section of cell i: the levels agree.
+                np.testing.assert_allclose(secs[i].lift(z), x, rtol=0, atol=1e-9)
                 dist, _ = tree.query(white(z[None]))
                 assert dist[0] <= 1.0 * (1 + 1e-9)
             assert r.fail_probability[c, p] == pytest.approx(fails, abs=1e-12)

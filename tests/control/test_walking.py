@@ -346,6 +346,12 @@ def test_malformed_gains_are_refused_with_their_name(make, match):
         make()
 
 
+def test_a_pair_of_a_per_output_gain_and_a_scalar_is_a_valid_gains_pair():
+    mixed = TwistingWalkingController(ROBOT, gains=(np.array(PAPER_GAINS), 2.5))
+    assert mixed.law.k1.shape == (6,) and mixed.law.k2.shape == ()
+    assert TwistingWalkingController(ROBOT, gains=(2.5, list(PAPER_GAINS))).law.k2.shape == (6,)
+
+
 def test_the_pd_law_has_no_smoothing_parameter():
     """PDLaw is continuous: ``smoothing`` is fixed at 0 (the compiled backend reads it),
     neither an argument nor a parameter a continuation could follow to no effect."""

@@ -141,6 +141,42 @@ def test_a_results_file_of_another_study_is_refused(tmp_path):
     assert f.read_text() == stored
 
 
+def test_the_study_header_compares_values_not_reprs(tmp_path):
+    """The same study written with numpy scalars (``np.float64``) resumes: the header
+    describes objects by their values.  A lambda setter cannot be told from another
+    lambda: resuming with one warns."""
+    f = tmp_path / "sweep.jsonl"
+    grid = {"gamma": [0.08, 0.1]}
+    same = WHEEL.with_params(alpha=np.float64(WHEEL.alpha))
+    tol = hg.Tolerances(rtol=np.float64(1e-10), atol=1e-12)
+    with ThreadPoolExecutor(1) as ex:
+        first = sweep(WHEEL, grid, tol=hg.Tolerances(rtol=1e-10, atol=1e-12), executor=ex, progress=False,
+                      results_file=f)
+        counting = Counting(1)
+        again = sweep(same, grid, tol=tol, executor=counting, progress=False, results_file=f)
+        assert counting.submitted == 0
+        pd.testing.assert_frame_equal(first, again, check_exact=True)
+        g = tmp_path / "lambda.jsonl"
+        setter = lambda m, v: m.with_params(**v)  # noqa: E731
+        sweep(WHEEL, grid, setter=setter, executor=ex, progress=False, results_file=g)
+        with pytest.warns(UserWarning, match="lambda or a local function"):
+            sweep(WHEEL, grid, setter=setter, executor=ex, progress=False, results_file=g)
+
+
+def test_a_refused_file_keeps_its_partial_last_line(tmp_path):
+    """A file of another study whose last line is partial (its sweep still appending,
+    or killed) is refused before anything is cut from it."""
+    f = tmp_path / "sweep.jsonl"
+    grid = {"gamma": [0.08, 0.1]}
+    with ThreadPoolExecutor(1) as ex:
+        sweep(WHEEL, grid, executor=ex, progress=False, results_file=f)
+        cut = f.read_text()[:-20]  # the last record, partly written
+        f.write_text(cut)
+        with pytest.raises(ValueError, match="another sweep: its model"):
+            sweep(WHEEL.with_params(alpha=0.45), grid, executor=ex, progress=False, results_file=f)
+    assert f.read_text() == cut
+
+
 def test_a_results_file_without_a_study_header_resumes_with_a_warning(tmp_path):
     """A file written before the study header existed: its lines are still used (only
     their grid values can be checked), and the user is told."""
@@ -156,14 +192,16 @@ def test_a_results_file_without_a_study_header_resumes_with_a_warning(tmp_path):
     pd.testing.assert_frame_equal(first, again, check_exact=True)
 
 
-def test_a_file_that_is_not_a_results_file_is_refused_untouched(tmp_path):
-    """A wrong path must not cost the file its last line: a partial last line is cut
-    only once every other line has been read as a sweep record."""
+@pytest.mark.parametrize("text", ["my notes\nimportant last line", "one line of notes, no newline"])
+def test_a_file_that_is_not_a_results_file_is_refused_untouched(tmp_path, text):
+    """A wrong path must not cost the file anything: neither its last line (a partial
+    last line is cut only when the sweep appends, after every check) nor, for a file of
+    one line, all of it."""
     f = tmp_path / "notes.txt"
-    f.write_text("my notes\nimportant last line")
+    f.write_text(text)
     with pytest.raises(ValueError, match="line 1 is not a sweep record"):
         sweep(WHEEL, {"gamma": [0.08]}, executor=ThreadPoolExecutor(1), progress=False, results_file=f)
-    assert f.read_text() == "my notes\nimportant last line"
+    assert f.read_text() == text
 
 
 def test_a_corrupt_line_inside_the_file_is_an_error_not_a_silent_skip(tmp_path):

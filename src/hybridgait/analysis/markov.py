@@ -651,8 +651,9 @@ def _stationary_cov(model, cycle, terrain, zs, tol):
     Rz = np.array([nominal.reduce(x0 + e) - zs for e in np.eye(x0.size)]).T  # reduce is linear
     P = np.zeros((zs.size, zs.size))
     for disturbance, std in terrain._components:
-        gs = gait_sensitivity(model, cycle, tol=tol, disturbance=disturbance)
-        P += Rz @ gs.gramian() @ Rz.T * std ** 2
+        if std > 0:  # a disturbance without spread needs no linearization (which could fail)
+            gs = gait_sensitivity(model, cycle, tol=tol, disturbance=disturbance)
+            P += Rz @ gs.gramian() @ Rz.T * std ** 2
     return P
 
 

@@ -26,7 +26,6 @@ from __future__ import annotations
 
 import dataclasses
 import json
-import re
 from concurrent.futures import Executor, ProcessPoolExecutor, as_completed
 from pathlib import Path
 
@@ -148,14 +147,15 @@ def _run_line(model, names, points, seed, period, tol, setter=None, backend="sci
 
 
 def _read_results(path):
-    """The study header and the finished lines of a results file, ``(study, {key: rows})``
-    (``study`` None in a file without one, written by an earlier version).
+    """The study header, the finished lines and the repaired text of a results file,
+    ``(study, {key: rows}, text)`` (``study`` None in a file without one, written by an
+    earlier version; ``text`` None when the file needs no repair).
 
     A run killed while appending leaves a partial last line (no final newline): it is
-    dropped, and cut from the file so that the next record starts on a line of its
-    own, but only once every complete line has been read as a sweep record.  Any
-    other line that is not a record is an error, not a silent skip, and leaves the
-    file as it was.
+    dropped, and ``text`` is the file without it, for the caller to write once the
+    file has been accepted (so that the next record starts on a line of its own).  A
+    file whose every line is not a record, a partial one included, is not a results
+    file: an error, not a silent skip.
     """
     text = path.read_text()
     complete = text
@@ -165,7 +165,10 @@ def _read_results(path):
             json.loads(tail)
             complete = text + "\n"
         except json.JSONDecodeError:
-            complete = head + "\n" if head else ""
+            if not head.strip():  # nothing but one line that is not a record
+                raise ValueError(f"results_file {str(path)!r}: line 1 is not a sweep record; remove "
+                                 "it or start a new file") from None
+            complete = head + "\n"
     study, done = None, {}
     for i, line in enumerate(complete.splitlines(), 1):
         if not line.strip():
@@ -179,12 +182,36 @@ def _read_results(path):
         except (json.JSONDecodeError, KeyError, TypeError) as exc:
             raise ValueError(f"results_file {str(path)!r}: line {i} is not a sweep record ({exc}); "
                              "remove it or start a new file") from None
-    if complete != text:
-        path.write_text(complete)
-    return study, done
+    return study, done, (complete if complete != text else None)
 
 
-_ADDRESS = re.compile(r" at 0x[0-9a-fA-F]+")
+def _describe(obj, depth=0):
+    """A canonical, JSON-able description of what a study was computed with: numbers as
+    numbers (numpy scalars too) and arrays as lists, at full precision; mappings with
+    sorted keys; dataclasses by type and fields; functions by module and name; other
+    objects by type and public attributes.  Equal objects get equal descriptions
+    whatever their reprs (``np.float64(0.4)`` and ``0.4``)."""
+    if obj is None or isinstance(obj, (bool, str)):
+        return obj
+    if isinstance(obj, (int, np.integer)):
+        return int(obj)
+    if isinstance(obj, (float, np.floating)):
+        return float(obj)
+    if isinstance(obj, np.ndarray):
+        return _describe(obj.tolist(), depth)
+    if isinstance(obj, (list, tuple)):
+        return [_describe(v, depth + 1) for v in obj]
+    if isinstance(obj, dict):
+        return {str(k): _describe(obj[k], depth + 1) for k in sorted(obj, key=str)}
+    if depth > 6:
+        return type(obj).__qualname__
+    if dataclasses.is_dataclass(obj) and not isinstance(obj, type):
+        return {"type": type(obj).__qualname__,
+                **{f.name: _describe(getattr(obj, f.name), depth + 1) for f in dataclasses.fields(obj) if f.init}}
+    if isinstance(obj, type) or (callable(obj) and hasattr(obj, "__qualname__")):
+        return {"function": f"{obj.__module__}.{obj.__qualname__}"}
+    public = {k: v for k, v in vars(obj).items() if not k.startswith("_")} if hasattr(obj, "__dict__") else {}
+    return {"type": type(obj).__qualname__, **{k: _describe(public[k], depth + 1) for k in sorted(public)}}
 
 
 def _study(model, names, period, tol, setter, controller, continuation, energetics, seed):
@@ -192,17 +219,17 @@ def _study(model, names, period, tol, setter, controller, continuation, energeti
     values: the file's header, checked when a sweep resumes from it.  The backend is
     left out (both give the same numbers to the integration tolerance), and so are
     the grids (each line is checked against its points)."""
-    def text(obj):
-        return None if obj is None else _ADDRESS.sub("", repr(obj))
+    return json.loads(json.dumps({
+        "model": _describe(model), "params": list(names), "period": int(period), "tol": _describe(tol),
+        "setter": _describe(setter), "controller": _describe(controller),
+        "continuation": bool(continuation), "energetics": bool(energetics),
+        "seed": None if seed is None else [float(v) for v in seed]}))
 
-    ctrl = None
-    if controller is not None:
-        ctrl = {"controller": text(controller),
-                "controller_model": text(getattr(controller, "controller_model", None)),
-                "gain_scale": float(getattr(controller, "gain_scale", 1.0))}
-    return {"model": text(model), "params": list(names), "period": int(period), "tol": text(tol),
-            "setter": text(setter), "controller": ctrl, "continuation": bool(continuation),
-            "energetics": bool(energetics), "seed": None if seed is None else [float(v) for v in seed]}
+
+def _unidentified(description) -> bool:
+    """A function that its module and name do not identify (a lambda, a local function)."""
+    text = json.dumps(description)
+    return "<lambda>" in text or "<locals>" in text
 
 
 def _check_study(path, stored, study):
@@ -217,6 +244,12 @@ def _check_study(path, stored, study):
         raise ValueError(f"results_file {str(path)!r} was written by another sweep: its "
                          f"{', '.join(diff)} differ (the file has {k}={stored.get(k)!r}, this sweep "
                          f"{k}={study[k]!r}); use a new file for this study")
+    if _unidentified(study["setter"]) or _unidentified(study["controller"]):
+        import warnings
+
+        warnings.warn(f"results_file {str(path)!r}: the setter or the controller's law is a lambda or a "
+                      "local function, which cannot be told from another of its name; it is taken to be "
+                      "the one the file was written with", stacklevel=4)
 
 
 def _check_record(path, key, rows, names, points, energetics=False):
@@ -346,20 +379,16 @@ def sweep(model, params, *, start=None, period=1, continuation=True, executor=No
     keys = set(stage1)
     if two_stage:
         keys |= {f"line{i}_{d}" for i in range(grids[0].size) for d in ("down", "up")}
-    done = {}
+    done, repaired = {}, None
     if path is not None:
         study = _study(model, names, period, tol, setter, controller, continuation, energetics, seed)
-        done = _open_results(path, study)
-        foreign = sorted(set(done) - keys)
-        if foreign:
-            raise ValueError(f"results_file {str(path)!r} holds lines {foreign[:3]} that this sweep "
-                             "does not have: it was written by another sweep (another grid, "
-                             "continuation setting or dimension); use a new file for this grid")
+        done, repaired = _open_results(path, study, keys)
 
     total = int(np.prod([g.size for g in grids])) + (grids[0].size if two_stage else 0)
     line = (fresh_copy(model), names, period, tol, setter, backend, controller, kinds, energetics)
     own = executor is None
-    runner = _Lines(default_executor(max_workers) if own else executor, line, done, path, total, progress)
+    runner = _Lines(default_executor(max_workers) if own else executor, line, done, path, total, progress,
+                    repaired)
     try:
         runner.run(stage1)
         if two_stage:
@@ -372,21 +401,31 @@ def sweep(model, params, *, start=None, period=1, continuation=True, executor=No
     return _table(pd, done, names, two_stage, runner.interrupted)
 
 
-def _open_results(path, study):
-    """The finished lines of a results file, after checking its study header; a new (or
-    empty) file gets the header.  A file without one (an earlier version's) is resumed
-    with a warning: what it was computed with cannot be checked."""
-    stored, done = _read_results(path) if path.exists() else (None, {})
+def _open_results(path, study, keys):
+    """The finished lines of a results file, after checking its study header and that
+    it holds only lines of this sweep (``keys``); a new (or empty) file gets the
+    header.  Returns ``(done, repaired)``: the file's text with a partial last line
+    cut, or None, which the line runner writes before its first record, so that a
+    file refused by any check is left as it was.  A file without a header (an
+    earlier version's) is resumed with a warning: what it was computed with cannot be
+    checked."""
+    stored, done, repaired = _read_results(path) if path.exists() else (None, {}, None)
     if stored is not None:
         _check_study(path, stored, study)
-    elif done:
+    foreign = sorted(set(done) - keys)
+    if foreign:
+        raise ValueError(f"results_file {str(path)!r} holds lines {foreign[:3]} that this sweep "
+                         "does not have: it was written by another sweep (another grid, "
+                         "continuation setting or dimension); use a new file for this grid")
+    if stored is None and done:
         import warnings
 
         warnings.warn(f"results_file {str(path)!r} has no study header (an earlier version wrote it): "
                       "only its grid values can be checked against this sweep", stacklevel=3)
-    else:
+    if stored is None and not done:
         path.write_text(json.dumps({"study": study}) + "\n")
-    return done
+        repaired = None
+    return done, repaired
 
 
 def _check_grid(model, controller, params, setter):
@@ -484,8 +523,9 @@ class _Lines:
     finished line to ``path``, counts points on a progress bar, and can cancel what was
     submitted when the user stops the sweep."""
 
-    def __init__(self, executor, line, done, path, total, progress):
+    def __init__(self, executor, line, done, path, total, progress, repaired=None):
         self.executor, self.line, self.done, self.path = executor, line, done, path
+        self.repaired = repaired  # the file without a partial last line, written before appending
         self.pending = []  # every submitted task: cancelled if the user stops the sweep
         self.interrupted = False
         self.bar = None
@@ -522,6 +562,9 @@ class _Lines:
             rows = fut.result()
             done[key] = rows
             if self.path is not None:
+                if self.repaired is not None:
+                    self.path.write_text(self.repaired)
+                    self.repaired = None
                 with self.path.open("a") as fh:
                     fh.write(json.dumps({"key": key, "rows": rows}) + "\n")
             self._advance(len(rows))

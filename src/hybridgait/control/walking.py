@@ -140,7 +140,7 @@ class TwistingWalkingController:
         self.controller_model = model if controller_model is None else controller_model
         self.outputs = WalkingOutputs(step_length, hip_ratio, foot_height, target_offset)
         if law is None:
-            if gains is not None and (isinstance(gains, (str, bytes)) or np.ndim(gains) == 0
+            if gains is not None and (isinstance(gains, (str, bytes)) or not hasattr(gains, "__len__")
                                       or len(gains) != 2):
                 raise ValueError("gains must be a pair (k1, k2) of eq. (20), each a scalar or 6 values "
                                  f"(one per output), got {gains!r}")

@@ -202,8 +202,11 @@ class HybridSystem:
     #: Optional ``start_check(t0, x_phase, phase) -> (ok, reason)``: conditions a start
     #: state must meet that depend on more than the state (the 7-link biped's support
     #: foot contact under its controller's torques).  The guards see only crossings, so
-    #: a run from a state that already violates them ends at once with status
-    #: ``"invalid"`` and ``reason``, on both backends; resets check their own states.
+    #: ``simulate`` and ``step_map`` from a state that already violates them end at once
+    #: with status ``"invalid"`` and ``reason``, on both backends; resets check their
+    #: own states.  Not applied by the batch maps (``fast.step_map_batch``) and the
+    #: variational Jacobians, which start from gaits (post-impact states, checked by
+    #: their reset).
     start_check: Optional[Callable] = None
 
     def start_phase(self, t0: float = 0.0) -> str:
