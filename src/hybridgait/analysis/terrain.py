@@ -908,45 +908,11 @@ def _check_count(name, v, low=1):
         raise ValueError(f"{name} must be an integer >= {low}, got {v!r}")
 
 
-def first_passage(model, start, *, sigma=None, terrain=None, height_sigma=0.0, walkers=100,
-                  max_steps=1000, seed=0, backend="scipy", tol=None, method="DOP853",
-                  workers=2) -> FirstPassage:
-    """Walk ``walkers`` walkers from ``start`` on independent random slopes (and floor
-    steps) until they fall or complete ``max_steps`` steps.
-
-    Parameters
-    ----------
-    model : passive slope walker; its ``gamma`` is the mean slope
-    start : LimitCycle or array_like
-        Start-of-step state on ``model.gamma`` (normally the gait under study).
-    sigma : float
-        Standard deviation of each step's ramp slope, rad (Gaussian terrain);
-        ``|gamma| + 8 sigma`` must stay below ``pi/2`` so that no drawn ramp is vertical.
-    terrain : DiscreteSlopes, DiscreteHeights or DiscreteTerrain
-        Instead of ``sigma``: slopes drawn from a discrete distribution (one uniform
-        number per step and walker); or, a :class:`DiscreteHeights`, floor steps drawn
-        from one on the nominal slope (from the floor-step stream below); or, a
-        :class:`DiscreteTerrain`, both: its ramps as a DiscreteSlopes and its floor
-        steps as a DiscreteHeights, each from its own stream.  These are the terrains
-        :func:`~hybridgait.analysis.markov_mfpt` discretizes.
-    height_sigma : float
-        Standard deviation of each step's floor step (:func:`terrain_step`'s
-        ``height``: vertical, model length units), Gaussian, independent of the slopes
-        and drawn from the walk's own stream ``default_rng([seed, i, 1])``, so adding
-        floor steps leaves the slopes of every walk unchanged.  With floor steps alone
-        (no ``sigma`` or ``terrain``) the ramps are the nominal slope.
-    walkers, max_steps, seed : int
-    backend : {"scipy", "fast"}
-        ``"fast"`` runs every step of all walks still going as one compiled batch
-        (:func:`hybridgait.fast.step_map_batch`, ``workers`` threads) and replays only
-        the failing steps singly, for their messages.
-
-    Returns
-    -------
-    FirstPassage
-        Interrupting the run (Ctrl-C) returns the walks so far, ``interrupted=True``.
-    """
-    _check_model(model)
+def _draws(model, sigma, terrain, height_sigma):
+    """What :func:`first_passage` draws per step, checked: ``(draw, draw_height, sigma,
+    height_sigma)``, ``draw(rng, n)`` the ramp deviations (rad) and ``draw_height(rng,
+    n)`` the floor steps (model length units; None without floor steps), and the two
+    standard deviations the result reports."""
     if isinstance(height_sigma, bool) or not isinstance(height_sigma, (int, float, np.integer, np.floating)) \
             or not (math.isfinite(height_sigma) and height_sigma >= 0):
         raise ValueError(f"height_sigma must be a finite number >= 0 (floor step standard deviation, "
@@ -992,6 +958,49 @@ def first_passage(model, start, *, sigma=None, terrain=None, height_sigma=0.0, w
                              f"vertical), got {sigma!r}")
 
         draw = _gaussian(sigma)
+    return draw, draw_height, float(sigma), height_sigma
+
+
+def first_passage(model, start, *, sigma=None, terrain=None, height_sigma=0.0, walkers=100,
+                  max_steps=1000, seed=0, backend="scipy", tol=None, method="DOP853",
+                  workers=2) -> FirstPassage:
+    """Walk ``walkers`` walkers from ``start`` on independent random slopes (and floor
+    steps) until they fall or complete ``max_steps`` steps.
+
+    Parameters
+    ----------
+    model : passive slope walker; its ``gamma`` is the mean slope
+    start : LimitCycle or array_like
+        Start-of-step state on ``model.gamma`` (normally the gait under study).
+    sigma : float
+        Standard deviation of each step's ramp slope, rad (Gaussian terrain);
+        ``|gamma| + 8 sigma`` must stay below ``pi/2`` so that no drawn ramp is vertical.
+    terrain : DiscreteSlopes, DiscreteHeights or DiscreteTerrain
+        Instead of ``sigma``: slopes drawn from a discrete distribution (one uniform
+        number per step and walker); or, a :class:`DiscreteHeights`, floor steps drawn
+        from one on the nominal slope (from the floor-step stream below); or, a
+        :class:`DiscreteTerrain`, both: its ramps as a DiscreteSlopes and its floor
+        steps as a DiscreteHeights, each from its own stream.  These are the terrains
+        :func:`~hybridgait.analysis.markov_mfpt` discretizes.
+    height_sigma : float
+        Standard deviation of each step's floor step (:func:`terrain_step`'s
+        ``height``: vertical, model length units), Gaussian, independent of the slopes
+        and drawn from the walk's own stream ``default_rng([seed, i, 1])``, so adding
+        floor steps leaves the slopes of every walk unchanged.  With floor steps alone
+        (no ``sigma`` or ``terrain``) the ramps are the nominal slope.
+    walkers, max_steps, seed : int
+    backend : {"scipy", "fast"}
+        ``"fast"`` runs every step of all walks still going as one compiled batch
+        (:func:`hybridgait.fast.step_map_batch`, ``workers`` threads) and replays only
+        the failing steps singly, for their messages.
+
+    Returns
+    -------
+    FirstPassage
+        Interrupting the run (Ctrl-C) returns the walks so far, ``interrupted=True``.
+    """
+    _check_model(model)
+    draw, draw_height, sigma, height_sigma = _draws(model, sigma, terrain, height_sigma)
     _check_count("walkers", walkers)
     _check_count("max_steps", max_steps)
     _check_count("seed", seed, 0)
