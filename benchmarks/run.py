@@ -25,6 +25,9 @@ biped closed by the walking controller of Machado et al.):
 Times are medians over ``--repeats`` repeats.  Prints a table and writes JSON
 (default ``benchmarks/results/latest.json``, not committed).  The machine is
 shared: run it when nothing else is running, and read ratios, not absolute times.
+The table's ratios are ratios of medians taken one after the other; the baseline
+against the reference is also measured interleaved (``paired``: the median of
+per-pair ratios, robust to the machine's speed drifting between the two).
 """
 from __future__ import annotations
 
@@ -65,6 +68,21 @@ def timed(fn, repeats, number=1):
     return statistics.median(ts)
 
 
+def paired(fa, fb, repeats, number=1):
+    """``(median a, median b, median of a/b)``, seconds per call, with the repeats of
+    ``fa`` and ``fb`` interleaved (a b a b ...): a ratio of two medians taken one after
+    the other moves with the machine's speed between them (seen here: the simplest
+    walker's baseline map from 1.7 to 2.8 ms across runs); each pair's ratio does not."""
+    ta, tb = [], []
+    for _ in range(repeats):
+        for f, ts in ((fa, ta), (fb, tb)):
+            t = time.perf_counter()
+            for _ in range(number):
+                f()
+            ts.append((time.perf_counter() - t) / number)
+    return statistics.median(ta), statistics.median(tb), statistics.median(a / b for a, b in zip(ta, tb))
+
+
 def perturbed(model, cycle, n, rng, scale=0.01):
     sec = model.hybrid.section
     z = sec.reduce(cycle.state)
@@ -101,6 +119,9 @@ def bench_model(label, model, args, rng):
     if base is not None:
         r["step_baseline"] = timed(lambda: base.step(x), rep, 3)
     r["step_scipy"] = timed(lambda: hg.step_map(model, x, tol=TOL), rep, 5)
+    if base is not None:  # the ratio again, interleaved (see paired)
+        *_, r["step_ratio_paired"] = paired(lambda: base.step(x), lambda: hg.step_map(model, x, tol=TOL),
+                                            2 * rep, 3)
     r["step_fast"] = timed(lambda: hg.step_map(model, x, tol=TOL, backend="fast"), rep, 200)
     # -- one Newton solve from a nearby guess ------------------------------------------------
     if base is not None:
@@ -134,6 +155,14 @@ def bench_model(label, model, args, rng):
         r["sweep_baseline"] = t * n_sweep / n_slow
     t = timed(lambda: [hg.step_map(model, xi, tol=TOL) for xi in X[:n_slow]], 1)
     r["sweep_scipy"] = t * n_sweep / n_slow
+    if base is not None:  # the sweep's maps in 10 interleaved blocks (see paired)
+        blocks = iter(np.array_split(X[:n_slow], 10))
+        pairs = []
+        for Xb in blocks:
+            a, b, _ = paired(lambda: [base.step(xi) for xi in Xb],
+                             lambda: [hg.step_map(model, xi, tol=TOL) for xi in Xb], 1)
+            pairs.append(a / b)
+        r["sweep_ratio_paired"] = statistics.median(pairs)
     r["sweep_fast_1"] = timed(lambda: fast.step_map_batch(model, X, tol=TOL, workers=1), rep)
     r["sweep_fast_2"] = timed(lambda: fast.step_map_batch(model, X, tol=TOL, workers=2), rep)
     r["sweep_n"] = n_sweep
@@ -336,6 +365,9 @@ def table(rows, proc):
         line = (f"- {r['model']}: fast sweep {1e6 * per1:.1f} us/map on 1 thread, {1e6 * per2:.1f} us/map "
                 f"on 2 threads (speed-up {per1 / per2:.2f}); Newton on the fast path "
                 f"{r['newton_fast_iterations']} iterations")
+        if "step_ratio_paired" in r:
+            line += (f"; base/scipy interleaved: step map {r['step_ratio_paired']:.2f}, sweep "
+                     f"{r['sweep_ratio_paired']:.2f}")
         if "c_per_map" in r:
             line += (f"; plain C {1e6 * r['c_per_map']:.1f} us/map (fast/C = {per1 / r['c_per_map']:.2f} on one "
                      f"core; C and library states differ by {r['c_max_state_diff']:.1e})")
