@@ -218,8 +218,20 @@ class _Decoder:
                 raise ValueError(f"the file stores {spec}, not a hybridgait type or a walker "
                                  "model (a subclass of hybridgait.models.base.Walker)")
         known = {f.name for f in dataclasses.fields(obj) if f.init}
-        derived = {f.name for f in dataclasses.fields(obj) if not f.init}
-        # A field this version derives (no argument; PDLaw.smoothing) is dropped, not refused.
+        derived = {f.name: f for f in dataclasses.fields(obj) if not f.init}
+        # A field this version derives (no argument; PDLaw.smoothing) is dropped, not
+        # refused; a stored value other than the derived default is said to be dropped.
+        for k in sorted(set(fields) & set(derived)):
+            default = derived[k].default
+            try:
+                same = default is not dataclasses.MISSING and bool(np.all(self(fields[k]) == default))
+            except (TypeError, ValueError):
+                same = False
+            if not same:
+                import warnings
+
+                warnings.warn(f"the file's {obj.__name__}.{k} is dropped: this version derives it "
+                              f"(no longer an argument)", stacklevel=3)
         fields = {k: v for k, v in fields.items() if k not in derived}
         unknown = sorted(set(fields) - known)
         if unknown:

@@ -159,8 +159,35 @@ def test_the_study_header_compares_values_not_reprs(tmp_path):
         g = tmp_path / "lambda.jsonl"
         setter = lambda m, v: m.with_params(**v)  # noqa: E731
         sweep(WHEEL, grid, setter=setter, executor=ex, progress=False, results_file=g)
-        with pytest.warns(UserWarning, match="lambda or a local function"):
+        with pytest.warns(UserWarning, match="a lambda, a local function or an object without public state"):
             sweep(WHEEL, grid, setter=setter, executor=ex, progress=False, results_file=g)
+
+
+def test_the_study_header_tells_partial_setters_apart_and_has_a_layout_version(tmp_path):
+    """A ``functools.partial`` setter is described by its function and arguments (the
+    same grid with another bound argument is another study); a header of another
+    layout is not compared: the resume warns and checks the grid values only."""
+    import functools
+
+    def with_alpha(m, v, alpha=WHEEL.alpha):
+        return m.with_params(alpha=alpha, **v)
+
+    f = tmp_path / "sweep.jsonl"
+    grid = {"gamma": [0.08, 0.1]}
+    with ThreadPoolExecutor(1) as ex:
+        first = sweep(WHEEL, grid, setter=functools.partial(with_alpha, alpha=0.39), executor=ex, progress=False,
+                      results_file=f)
+        with pytest.raises(ValueError, match="its setter differ"):
+            sweep(WHEEL, grid, setter=functools.partial(with_alpha, alpha=0.45), executor=ex, progress=False,
+                  results_file=f)
+        header, *lines = f.read_text().splitlines()
+        old = json.loads(header)
+        old["study"]["version"] = 1
+        f.write_text("\n".join([json.dumps(old)] + lines) + "\n")
+        with pytest.warns(UserWarning, match="another layout"):
+            again = sweep(WHEEL, grid, setter=functools.partial(with_alpha, alpha=0.39), executor=ex,
+                          progress=False, results_file=f)
+    pd.testing.assert_frame_equal(first, again, check_exact=True)
 
 
 def test_a_refused_file_keeps_its_partial_last_line(tmp_path):

@@ -356,8 +356,9 @@ class _Chain:
             self.executor = ThreadPoolExecutor(max_workers=self.workers)
 
     def close(self):
+        """Shut the pool down, dropping what has not started (after a Ctrl-C)."""
         if self.executor is not None:
-            self.executor.shutdown(wait=True)
+            self.executor.shutdown(wait=True, cancel_futures=True)
             self.executor = None
 
     @property
@@ -754,84 +755,86 @@ def markov_mfpt(model, cycle, *, terrain, mesh="reachable", span=None, span_fact
     R = dev.size
     chain = _Chain(model, dev, level, np.asarray(terrain.probabilities),
                    [_section_at(model, v, g) for v, g in zip(dev, level)], tol, backend, workers)
-    nominal = model.hybrid.section
-    names = tuple(nominal.names)
-    zs = nominal.reduce(cycle.state)
-    d = zs.size
-    reachable = isinstance(mesh, str)
-    mesh_kinds = (f"'reachable', an integer >= 2, or {d} integers >= 2 (one per section coordinate "
-                  f"{names})")
-    if reachable:
-        if mesh != "reachable":
-            raise ValueError(f"mesh must be {mesh_kinds}, got {mesh!r}")
-        if span is not None:
-            raise ValueError("span sets a rectangular mesh's half-widths; mesh='reachable' takes radius")
-        radius, refine, max_points = _check_reachable_options(d, radius, refine, refine_fraction,
-                                                              max_points, terrain)
-        whiten = _whitener(_stationary_cov(model, cycle, terrain, zs, tol), zs)
-        bar = progress_bar(total=None, desc="Markov chain: reachable points", unit="point",
-                           enabled=progress)
-        points, images, complete = _explore(chain, zs[None], whiten, radius, max_points, bar)
-        if len(points) < 4 * (d + 1):
-            import warnings
-            warnings.warn(f"the reachable-set mesh has only {len(points)} points: radius {radius:g} is "
-                          "coarse for this terrain's spread (halve it until the MFPT stops changing)",
-                          stacklevel=2)
-        make_locator = lambda pts, done: _Scattered(pts, whiten, radius, interpolation, done)  # noqa: E731
-    else:
-        if radius is not None or max_points is not None or refine not in (None, 0):
-            raise ValueError("radius, refine and max_points set the reachable-set mesh; a rectangular "
-                             "mesh (mesh=int) takes span or span_factor")
-        refine, radius, whiten = 0, math.nan, None
-        grid = _rectangular_grid(model, cycle, terrain, zs, tol, mesh, mesh_kinds, span, span_factor, names)
-        make_locator = lambda pts, done: _Grid(grid, interpolation)  # noqa: E731
-        points, complete = _Grid(grid).points, True
-        bar = progress_bar(total=1, desc="Markov chain: mesh", unit="mesh", enabled=progress)
-        images = chain.images(points)
-        bar.update()
-    gait_images = _gait_images(chain, cycle)
-    history, level = [], 0
-    done = None  # the last round solved: what an interrupted refinement returns
-    try:
-        while True:
-            locator = make_locator(points, complete)
-            located = _locate(locator, images)
-            T, fail, leave = _transitions(chain, images, located)
-            m, lam, q, bound = _solve(T, fail + leave)
-            absent = _absent(images)
-            m[absent.ravel()] = np.nan  # no state (floor steps): never reached
-            e0 = _first_step(chain, locator, gait_images, absent)
-            first = 1.0 + float(e0[e0 > 0] @ m[e0 > 0])
-            # An eigenvalue within rounding of 1 is a state set that (numerically) never
-            # fails; NaN when ARPACK did not converge on it.
-            meta = math.nan if math.isnan(lam) else 1.0 / (1.0 - lam) if lam < 1.0 - 1e-12 else math.inf
-            history.append(MeshRound(len(points), chain.maps, first, meta, radius * 2.0 ** (-level / d)))
-            done = (points, complete, m, lam, q, bound, fail, leave, first, meta, chain.maps,
-                    chain.failed_maps, tuple(history))
-            if len(history) > refine or not (complete and math.isfinite(first)) or len(points) >= max_points:
-                break
-            bary = locator if interpolation == "barycentric" else _Scattered(points, whiten, radius,
-                                                                             "barycentric", complete)
-            new, level = _refined_points(chain, points, images, whiten, m, _visits(T, e0, np.isfinite(m)),
-                                         bary, located if bary is locator else _locate(bary, images),
-                                         refine_fraction, radius, level, max_points - len(points))
-            if not len(new):
-                break
-            points, images, complete = _explore(chain, new, whiten, radius, max_points, bar, points, images)
-        interrupted = False
-    except KeyboardInterrupt:
-        if done is None:  # not even the base mesh solved: nothing to return
-            raise
-        interrupted = True
+    try:  # the chain's thread pool is shut down on every way out
+        nominal = model.hybrid.section
+        names = tuple(nominal.names)
+        zs = nominal.reduce(cycle.state)
+        d = zs.size
+        reachable = isinstance(mesh, str)
+        mesh_kinds = (f"'reachable', an integer >= 2, or {d} integers >= 2 (one per section coordinate "
+                      f"{names})")
+        if reachable:
+            if mesh != "reachable":
+                raise ValueError(f"mesh must be {mesh_kinds}, got {mesh!r}")
+            if span is not None:
+                raise ValueError("span sets a rectangular mesh's half-widths; mesh='reachable' takes radius")
+            radius, refine, max_points = _check_reachable_options(d, radius, refine, refine_fraction,
+                                                                  max_points, terrain)
+            whiten = _whitener(_stationary_cov(model, cycle, terrain, zs, tol), zs)
+            bar = progress_bar(total=None, desc="Markov chain: reachable points", unit="point",
+                               enabled=progress)
+            points, images, complete = _explore(chain, zs[None], whiten, radius, max_points, bar)
+            if len(points) < 4 * (d + 1):
+                import warnings
+                warnings.warn(f"the reachable-set mesh has only {len(points)} points: radius {radius:g} is "
+                              "coarse for this terrain's spread (halve it until the MFPT stops changing)",
+                              stacklevel=2)
+            make_locator = lambda pts, done: _Scattered(pts, whiten, radius, interpolation, done)  # noqa: E731
+        else:
+            if radius is not None or max_points is not None or refine not in (None, 0):
+                raise ValueError("radius, refine and max_points set the reachable-set mesh; a rectangular "
+                                 "mesh (mesh=int) takes span or span_factor")
+            refine, radius, whiten = 0, math.nan, None
+            grid = _rectangular_grid(model, cycle, terrain, zs, tol, mesh, mesh_kinds, span, span_factor, names)
+            make_locator = lambda pts, done: _Grid(grid, interpolation)  # noqa: E731
+            points, complete = _Grid(grid).points, True
+            bar = progress_bar(total=1, desc="Markov chain: mesh", unit="mesh", enabled=progress)
+            images = chain.images(points)
+            bar.update()
+        gait_images = _gait_images(chain, cycle)
+        history, level = [], 0
+        done = None  # the last round solved: what an interrupted refinement returns
+        try:
+            while True:
+                locator = make_locator(points, complete)
+                located = _locate(locator, images)
+                T, fail, leave = _transitions(chain, images, located)
+                m, lam, q, bound = _solve(T, fail + leave)
+                absent = _absent(images)
+                m[absent.ravel()] = np.nan  # no state (floor steps): never reached
+                e0 = _first_step(chain, locator, gait_images, absent)
+                first = 1.0 + float(e0[e0 > 0] @ m[e0 > 0])
+                # An eigenvalue within rounding of 1 is a state set that (numerically) never
+                # fails; NaN when ARPACK did not converge on it.
+                meta = math.nan if math.isnan(lam) else 1.0 / (1.0 - lam) if lam < 1.0 - 1e-12 else math.inf
+                history.append(MeshRound(len(points), chain.maps, first, meta, radius * 2.0 ** (-level / d)))
+                done = (points, complete, m, lam, q, bound, fail, leave, first, meta, chain.maps,
+                        chain.failed_maps, tuple(history))
+                if len(history) > refine or not (complete and math.isfinite(first)) or len(points) >= max_points:
+                    break
+                bary = locator if interpolation == "barycentric" else _Scattered(points, whiten, radius,
+                                                                                 "barycentric", complete)
+                new, level = _refined_points(chain, points, images, whiten, m, _visits(T, e0, np.isfinite(m)),
+                                             bary, located if bary is locator else _locate(bary, images),
+                                             refine_fraction, radius, level, max_points - len(points))
+                if not len(new):
+                    break
+                points, images, complete = _explore(chain, new, whiten, radius, max_points, bar, points, images)
+            interrupted = False
+        except KeyboardInterrupt:
+            if done is None:  # not even the base mesh solved: nothing to return
+                raise
+            interrupted = True
+        finally:
+            bar.close()
+        points, complete, m, lam, q, bound, fail, leave, first, meta, maps, failed_maps, rounds = done
+        shape = (R,) + ((len(points),) if reachable else tuple(g.size for g in grid))
+        return MarkovMFPT(float(first), float(meta), lam, terrain, () if reachable else grid, names,
+                          m.reshape(shape), fail.reshape(shape), leave.reshape(shape), q.reshape(shape),
+                          maps, failed_maps, model, points, "reachable" if reachable else "grid",
+                          radius, complete, interpolation, bound, rounds, interrupted)
     finally:
-        bar.close()
         chain.close()
-    points, complete, m, lam, q, bound, fail, leave, first, meta, maps, failed_maps, rounds = done
-    shape = (R,) + ((len(points),) if reachable else tuple(g.size for g in grid))
-    return MarkovMFPT(float(first), float(meta), lam, terrain, () if reachable else grid, names,
-                      m.reshape(shape), fail.reshape(shape), leave.reshape(shape), q.reshape(shape),
-                      maps, failed_maps, model, points, "reachable" if reachable else "grid",
-                      radius, complete, interpolation, bound, rounds, interrupted)
 
 
 def _check_reachable_options(d, radius, refine, refine_fraction, max_points, terrain):

@@ -26,6 +26,8 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import os
+import re
 from concurrent.futures import Executor, ProcessPoolExecutor, as_completed
 from pathlib import Path
 
@@ -185,33 +187,65 @@ def _read_results(path):
     return study, done, (complete if complete != text else None)
 
 
-def _describe(obj, depth=0):
+_ADDRESS = re.compile(r" at 0x[0-9a-fA-F]+")
+
+#: The layout of the study header; a header of another layout is not compared (a
+#: resume from it warns, as from a file without one).
+STUDY_VERSION = 2
+
+
+def _describe(obj, depth=0, seen=None):
     """A canonical, JSON-able description of what a study was computed with: numbers as
     numbers (numpy scalars too) and arrays as lists, at full precision; mappings with
-    sorted keys; dataclasses by type and fields; functions by module and name; other
-    objects by type and public attributes.  Equal objects get equal descriptions
-    whatever their reprs (``np.float64(0.4)`` and ``0.4``)."""
+    sorted keys; dataclasses by type and fields; ``functools.partial`` by function and
+    arguments; bound methods by function and instance; functions by module and name;
+    other objects by type and public attributes, or, where those say nothing (no
+    public state, too deep, a cycle), by their repr without addresses.  Equal objects
+    get equal descriptions whatever their reprs (``np.float64(0.4)`` and ``0.4``)."""
+    import functools
+
     if obj is None or isinstance(obj, (bool, str)):
         return obj
+    if isinstance(obj, np.bool_):
+        return bool(obj)
     if isinstance(obj, (int, np.integer)):
         return int(obj)
     if isinstance(obj, (float, np.floating)):
         return float(obj)
+    if isinstance(obj, (complex, np.complexfloating)):
+        return [float(obj.real), float(obj.imag)]
+    seen = set() if seen is None else seen
+    if depth > 12 or id(obj) in seen:
+        return {"repr": _ADDRESS.sub("", repr(obj))}
+    seen = seen | {id(obj)}
+
+    def sub(v):
+        return _describe(v, depth + 1, seen)
+
     if isinstance(obj, np.ndarray):
-        return _describe(obj.tolist(), depth)
+        return [sub(v) for v in obj.tolist()] if obj.ndim else sub(obj.item())
     if isinstance(obj, (list, tuple)):
-        return [_describe(v, depth + 1) for v in obj]
+        return [sub(v) for v in obj]
+    if isinstance(obj, (set, frozenset)):
+        return {"set": sorted((sub(v) for v in obj), key=json.dumps)}
     if isinstance(obj, dict):
-        return {str(k): _describe(obj[k], depth + 1) for k in sorted(obj, key=str)}
-    if depth > 6:
-        return type(obj).__qualname__
+        return {str(k): sub(obj[k]) for k in sorted(obj, key=str)}
     if dataclasses.is_dataclass(obj) and not isinstance(obj, type):
         return {"type": type(obj).__qualname__,
-                **{f.name: _describe(getattr(obj, f.name), depth + 1) for f in dataclasses.fields(obj) if f.init}}
-    if isinstance(obj, type) or (callable(obj) and hasattr(obj, "__qualname__")):
+                **{f.name: sub(getattr(obj, f.name)) for f in dataclasses.fields(obj) if f.init}}
+    if isinstance(obj, functools.partial):
+        return {"partial": sub(obj.func), "args": sub(obj.args), "keywords": sub(obj.keywords)}
+    if hasattr(obj, "__self__") and hasattr(obj, "__func__"):  # a bound method
+        return {"method": sub(obj.__func__), "of": sub(obj.__self__)}
+    if isinstance(obj, type) or (callable(obj) and hasattr(obj, "__qualname__") and hasattr(obj, "__code__")):
         return {"function": f"{obj.__module__}.{obj.__qualname__}"}
     public = {k: v for k, v in vars(obj).items() if not k.startswith("_")} if hasattr(obj, "__dict__") else {}
-    return {"type": type(obj).__qualname__, **{k: _describe(public[k], depth + 1) for k in sorted(public)}}
+    if not public:
+        text = repr(obj)
+        if _ADDRESS.search(text):  # the default repr: says nothing about the object's state
+            return {"type": type(obj).__qualname__, "unidentified": True}
+        return {"type": type(obj).__qualname__, "repr": text}
+    return {"type": type(obj).__qualname__, **{k: sub(public[k]) for k in sorted(public)}}
 
 
 def _study(model, names, period, tol, setter, controller, continuation, energetics, seed):
@@ -220,16 +254,18 @@ def _study(model, names, period, tol, setter, controller, continuation, energeti
     left out (both give the same numbers to the integration tolerance), and so are
     the grids (each line is checked against its points)."""
     return json.loads(json.dumps({
-        "model": _describe(model), "params": list(names), "period": int(period), "tol": _describe(tol),
+        "version": STUDY_VERSION, "model": _describe(model), "params": list(names), "period": int(period), "tol": _describe(tol),
         "setter": _describe(setter), "controller": _describe(controller),
         "continuation": bool(continuation), "energetics": bool(energetics),
         "seed": None if seed is None else [float(v) for v in seed]}))
 
 
 def _unidentified(description) -> bool:
-    """A function that its module and name do not identify (a lambda, a local function)."""
+    """A function that its module and name do not identify (a lambda, a local function),
+    or an object whose description says nothing of its state (no public attributes and
+    the default repr)."""
     text = json.dumps(description)
-    return "<lambda>" in text or "<locals>" in text
+    return "<lambda>" in text or "<locals>" in text or '"unidentified": true' in text
 
 
 def _check_study(path, stored, study):
@@ -247,9 +283,10 @@ def _check_study(path, stored, study):
     if _unidentified(study["setter"]) or _unidentified(study["controller"]):
         import warnings
 
-        warnings.warn(f"results_file {str(path)!r}: the setter or the controller's law is a lambda or a "
-                      "local function, which cannot be told from another of its name; it is taken to be "
-                      "the one the file was written with", stacklevel=4)
+        warnings.warn(f"results_file {str(path)!r}: the setter or the controller's law is a lambda, a "
+                      "local function or an object without public state, which cannot be told from "
+                      "another of its kind; it is taken to be the one the file was written with",
+                      stacklevel=4)
 
 
 def _check_record(path, key, rows, names, points, energetics=False):
@@ -410,6 +447,16 @@ def _open_results(path, study, keys):
     earlier version's) is resumed with a warning: what it was computed with cannot be
     checked."""
     stored, done, repaired = _read_results(path) if path.exists() else (None, {}, None)
+    if stored is not None and stored.get("version") != STUDY_VERSION:
+        import warnings
+
+        warnings.warn(f"results_file {str(path)!r} has a study header of another layout (version "
+                      f"{stored.get('version')!r}, this one {STUDY_VERSION}): only its grid values can be "
+                      "checked against this sweep", stacklevel=3)
+        stored = None
+        unknown_layout = True
+    else:
+        unknown_layout = False
     if stored is not None:
         _check_study(path, stored, study)
     foreign = sorted(set(done) - keys)
@@ -417,12 +464,12 @@ def _open_results(path, study, keys):
         raise ValueError(f"results_file {str(path)!r} holds lines {foreign[:3]} that this sweep "
                          "does not have: it was written by another sweep (another grid, "
                          "continuation setting or dimension); use a new file for this grid")
-    if stored is None and done:
+    if stored is None and done and not unknown_layout:
         import warnings
 
         warnings.warn(f"results_file {str(path)!r} has no study header (an earlier version wrote it): "
                       "only its grid values can be checked against this sweep", stacklevel=3)
-    if stored is None and not done:
+    if stored is None and not done and not unknown_layout:
         path.write_text(json.dumps({"study": study}) + "\n")
         repaired = None
     return done, repaired
@@ -562,8 +609,10 @@ class _Lines:
             rows = fut.result()
             done[key] = rows
             if self.path is not None:
-                if self.repaired is not None:
-                    self.path.write_text(self.repaired)
+                if self.repaired is not None:  # replaced whole, so an interrupt cannot truncate it
+                    tmp = self.path.with_name(self.path.name + ".repair")
+                    tmp.write_text(self.repaired)
+                    os.replace(tmp, self.path)
                     self.repaired = None
                 with self.path.open("a") as fh:
                     fh.write(json.dumps({"key": key, "rows": rows}) + "\n")

@@ -90,6 +90,16 @@ class ScalarClosedLoop(NamedTuple):
     exact: bool
 
 
+def _is_pair(gains) -> bool:
+    """Whether ``gains`` is a pair ``(k1, k2)`` (of scalars or per-output gains, mixed)."""
+    if isinstance(gains, (str, bytes, dict)) or (isinstance(gains, np.ndarray) and gains.ndim == 0):
+        return False
+    try:
+        return len(gains) == 2
+    except TypeError:  # no length: a number
+        return False
+
+
 class TwistingWalkingController:
     """Feedback linearization of the walking outputs closed by a finite-time law.
 
@@ -140,8 +150,7 @@ class TwistingWalkingController:
         self.controller_model = model if controller_model is None else controller_model
         self.outputs = WalkingOutputs(step_length, hip_ratio, foot_height, target_offset)
         if law is None:
-            if gains is not None and (isinstance(gains, (str, bytes)) or not hasattr(gains, "__len__")
-                                      or len(gains) != 2):
+            if gains is not None and not _is_pair(gains):
                 raise ValueError("gains must be a pair (k1, k2) of eq. (20), each a scalar or 6 values "
                                  f"(one per output), got {gains!r}")
             k1, k2 = (PAPER_GAINS, PAPER_GAINS) if gains is None else gains
