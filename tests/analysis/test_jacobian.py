@@ -6,7 +6,7 @@ import pytest
 
 import hybridgait as hg
 from hybridgait.analysis import fd_jacobian, section_map, section_map_jacobian, step_jacobian
-from hybridgait.hybrid import HybridSystem, Phase, Section, Transition, ResetResult, Guard
+from hybridgait.hybrid import HybridSystem, Phase, Transition, ResetResult, Guard
 from hybridgait.models import _legs
 
 FINE = hg.Tolerances(rtol=1e-13, atol=1e-14)

@@ -1,6 +1,4 @@
 """The simulation driver: statuses, impacts, validation."""
-import math
-
 import numpy as np
 import pytest
 

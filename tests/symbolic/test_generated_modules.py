@@ -11,7 +11,6 @@ from hybridgait.symbolic import generate
 from hybridgait.symbolic.builders import asymmetric_compass_gait as acg_builder
 from hybridgait.symbolic.builders import compass_gait as cg_builder
 from hybridgait.symbolic.builders import rimless_wheel as rw_builder
-from hybridgait.symbolic.builders import simplest_walker as sw_builder
 
 RNG = np.random.default_rng(20261212)
 

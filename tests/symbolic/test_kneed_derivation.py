@@ -5,7 +5,6 @@ import pytest
 import sympy as sp
 
 import hybridgait as hg
-from hybridgait.hybrid.impacts import plastic_impact
 from hybridgait.models import _kneed_paper as paper
 from hybridgait.models._generated import kneed_walker as gen
 from hybridgait.symbolic.builders import kneed_walker as kb
