@@ -148,6 +148,13 @@ def _missing(v) -> bool:
     return v is None or (isinstance(v, float) and v != v)
 
 
+def to_tree(obj):
+    """``obj`` as the JSON tree a ``.json`` file stores (arrays inline; numpy scalars as
+    numbers; NaN, infinities, complex numbers and tuples tagged): a canonical form, the
+    same for equal values.  ``TypeError`` for what cannot be saved."""
+    return _Encoder(inline_arrays=True)(obj)
+
+
 class _Decoder:
     def __init__(self, arrays):
         self.arrays = arrays
@@ -272,7 +279,7 @@ def _with_metadata(header, metadata):
 def to_json(obj, *, indent=1, metadata=None) -> str:
     """The JSON text that :func:`save` writes for ``obj`` (``metadata``: extra header items)."""
     doc = _with_metadata(_header(obj), metadata)
-    doc["data"] = _Encoder(inline_arrays=True)(obj)
+    doc["data"] = to_tree(obj)
     return json.dumps(doc, indent=indent, allow_nan=False) + "\n"
 
 

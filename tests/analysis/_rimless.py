@@ -28,6 +28,18 @@ def fails(m, w, th, slope):
     return (psi > 0) & (np.asarray(w) ** 2 <= 2 * m.g / m.l * (1 - np.cos(psi)))
 
 
+def assert_vaulting(m, w, fail_probability, slope, height):
+    """The chain's failure probabilities ``fail_probability`` at the rates ``w`` of a
+    cell (landed on ramp ``slope``, absolute, with floor step ``height``) are the
+    vaulting condition, 0 or 1 whatever the next cell; rates within 1e-9 of the
+    threshold are left out (the interpolated image straddles it)."""
+    th = stance_angle(m, slope, height)
+    psi = th - slope
+    threshold = math.sqrt(2 * m.g / m.l * (1 - math.cos(psi))) if psi > 0 else 0.0
+    far = np.abs(np.abs(w) - threshold) > 1e-9
+    np.testing.assert_allclose(fail_probability[far], fails(m, w, th, slope)[far] * 1.0, rtol=0, atol=1e-14)
+
+
 def walks(m, omega0, slopes, heights, N, K):
     """Attempts until failure of N walks started on the gait (rate ``omega0``, landed on
     the nominal slope; K where a walk survives K steps) and which walks failed; step

@@ -7,7 +7,6 @@ test_markov_floor_steps.py): the walks of ``first_passage`` walk by walk, the ch
 failure probabilities cell by cell, and the chain's MFPT; on the compass gait, the
 chain's images and failure probabilities recomputed with the public terrain step.
 """
-import math
 
 import numpy as np
 import pytest
@@ -84,13 +83,7 @@ def test_failure_probability_is_the_vaulting_condition_in_every_cell(wheel):
     w = r.grid[0]
     d, h = TERRAIN.cells
     for c in range(9):
-        g = m.gamma + d[c]
-        th = _rimless.stance_angle(m, g, h[c])
-        psi = th - g
-        threshold = math.sqrt(2 * m.g / m.l * (1 - math.cos(psi))) if psi > 0 else 0.0
-        far = np.abs(np.abs(w) - threshold) > 1e-9
-        np.testing.assert_allclose(r.fail_probability[c][far], _rimless.fails(m, w, th, g)[far] * 1.0,
-                                   rtol=0, atol=1e-14)
+        _rimless.assert_vaulting(m, w, r.fail_probability[c], m.gamma + d[c], h[c])
     assert r.leave_share < 1e-3 and "ramps=3, floor_steps=3" in repr(r)
     html = r._repr_html_()
     assert "slope std" in html and "floor step std" in html

@@ -150,12 +150,7 @@ def test_failure_probability_is_the_vaulting_condition_on_each_level(wheel):
     r = markov_mfpt(m, cycle, terrain=WHEEL_TERRAIN, mesh=30)
     (w,) = r.grid
     for j, h in enumerate(WHEEL_TERRAIN.heights):
-        th = m.alpha + math.asin(h * math.cos(m.gamma) / (2 * m.l * math.sin(m.alpha)))
-        psi0 = th - m.gamma
-        threshold = math.sqrt(2 * m.g / m.l * (1 - math.cos(psi0))) if psi0 > 0 else 0.0
-        far = np.abs(np.abs(w) - threshold) > 1e-9
-        np.testing.assert_allclose(r.fail_probability[j][far], (np.abs(w) <= threshold)[far] * 1.0,
-                                   rtol=0, atol=1e-14)
+        _rimless.assert_vaulting(m, w, r.fail_probability[j], m.gamma, h)
     assert r.leave_share == 0.0 and "floor_steps=7" in repr(r)
     html = r._repr_html_()
     assert "floor steps" in html

@@ -195,8 +195,9 @@ STUDY_VERSION = 2
 
 
 def _describe(obj, depth=0, seen=None):
-    """A canonical, JSON-able description of what a study was computed with: numbers as
-    numbers (numpy scalars too) and arrays as lists, at full precision; mappings with
+    """A canonical, JSON-able description of what a study was computed with: numbers and
+    arrays as :func:`hybridgait.io.to_tree` writes them (numpy scalars as numbers, full
+    precision, NaN and infinities tagged); mappings with
     sorted keys; dataclasses by type and fields; ``functools.partial`` by function and
     arguments; bound methods by function and instance; functions by module and name;
     other objects by type and public attributes, or, where those say nothing (no
@@ -204,16 +205,13 @@ def _describe(obj, depth=0, seen=None):
     get equal descriptions whatever their reprs (``np.float64(0.4)`` and ``0.4``)."""
     import functools
 
-    if obj is None or isinstance(obj, (bool, str)):
-        return obj
-    if isinstance(obj, np.bool_):
-        return bool(obj)
-    if isinstance(obj, (int, np.integer)):
-        return int(obj)
-    if isinstance(obj, (float, np.floating)):
-        return float(obj)
-    if isinstance(obj, (complex, np.complexfloating)):
-        return [float(obj.real), float(obj.imag)]
+    from ..io import to_tree
+
+    if obj is None or isinstance(obj, (bool, str, int, float, complex, np.generic, np.ndarray)):
+        try:  # numbers and arrays as a saved file holds them (NaN tagged, so equal to itself)
+            return to_tree(obj)
+        except TypeError:  # an object array
+            return {"repr": _ADDRESS.sub("", repr(obj))}
     seen = set() if seen is None else seen
     if depth > 12 or id(obj) in seen:
         return {"repr": _ADDRESS.sub("", repr(obj))}
@@ -222,8 +220,6 @@ def _describe(obj, depth=0, seen=None):
     def sub(v):
         return _describe(v, depth + 1, seen)
 
-    if isinstance(obj, np.ndarray):
-        return [sub(v) for v in obj.tolist()] if obj.ndim else sub(obj.item())
     if isinstance(obj, (list, tuple)):
         return [sub(v) for v in obj]
     if isinstance(obj, (set, frozenset)):
@@ -447,29 +443,25 @@ def _open_results(path, study, keys):
     earlier version's) is resumed with a warning: what it was computed with cannot be
     checked."""
     stored, done, repaired = _read_results(path) if path.exists() else (None, {}, None)
+    unchecked = None  # why the header cannot be compared with this sweep's
     if stored is not None and stored.get("version") != STUDY_VERSION:
-        import warnings
-
-        warnings.warn(f"results_file {str(path)!r} has a study header of another layout (version "
-                      f"{stored.get('version')!r}, this one {STUDY_VERSION}): only its grid values can be "
-                      "checked against this sweep", stacklevel=3)
-        stored = None
-        unknown_layout = True
-    else:
-        unknown_layout = False
-    if stored is not None:
+        unchecked = (f"has a study header of another layout (version {stored.get('version')!r}, this "
+                     f"one {STUDY_VERSION})")
+    elif stored is None and done:
+        unchecked = "has no study header (an earlier version wrote it)"
+    elif stored is not None:
         _check_study(path, stored, study)
     foreign = sorted(set(done) - keys)
     if foreign:
         raise ValueError(f"results_file {str(path)!r} holds lines {foreign[:3]} that this sweep "
                          "does not have: it was written by another sweep (another grid, "
                          "continuation setting or dimension); use a new file for this grid")
-    if stored is None and done and not unknown_layout:
+    if unchecked:
         import warnings
 
-        warnings.warn(f"results_file {str(path)!r} has no study header (an earlier version wrote it): "
-                      "only its grid values can be checked against this sweep", stacklevel=3)
-    if stored is None and not done and not unknown_layout:
+        warnings.warn(f"results_file {str(path)!r} {unchecked}: only its grid values can be checked "
+                      "against this sweep", stacklevel=3)
+    elif stored is None:  # a new or empty file
         path.write_text(json.dumps({"study": study}) + "\n")
         repaired = None
     return done, repaired

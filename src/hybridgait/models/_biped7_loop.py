@@ -44,6 +44,8 @@ class ClosedLoop:
         self.controller = controller
         self.disturbances = tuple(disturbances)
         self.windows = force_windows(self.disturbances)
+        #: The external forces active in each phase, by phase name.
+        self.active = {self.phase_name(w.index): w.active for w in self.windows}
         self.nw = 0 if controller is None else int(controller.n_states)
         self.names = STATE + tuple(f"w{i + 1}" for i in range(self.nw))
         # The closed loop in Python floats (the default law and outputs), for phases
@@ -241,8 +243,7 @@ class ClosedLoop:
     def start_check(self, t0, x_phase, phase):
         """``(ok, reason)``: the contact conditions at a run's start state (the guards
         only see them being crossed), under the forces active in ``phase``."""
-        active = self.windows[tuple(self.phase_name(w.index) for w in self.windows).index(phase)].active
-        return self.contact_ok(t0, np.asarray(x_phase, float), active)
+        return self.contact_ok(t0, np.asarray(x_phase, float), self.active[phase])
 
     # -- resets --------------------------------------------------------------------------
     def heel_strike(self, active):
@@ -300,7 +301,7 @@ class ClosedLoop:
     def signals(self, t, x, phase_index):
         """Torques, ground reaction, CoP, contact validity and power at recorded samples."""
         biped, nw = self.biped, self.nw
-        active = [w.active for w in self.windows]
+        active = list(self.active.values())  # phase order: the windows'
         n = len(t)
         tau = np.full((n, 6), np.nan)
         R = np.full((n, 2), np.nan)
